@@ -17,7 +17,7 @@
 
 use crate::config::{Boundary, Config, Level};
 use crate::hub::Scene;
-use crate::model::Plate;
+use crate::model::{OutputGroups, Plate};
 use crate::simulation::Simulation;
 use std::time::Instant;
 
@@ -119,7 +119,7 @@ pub fn run(cfg: &Config, scene: &Scene, t_end: f64) -> Result<Run, String> {
             run_s += s.elapsed().as_secs_f64();
         }
         let (w, wd) = hub(t);
-        let o = sim.outputs(w, wd);
+        let o = sim.outputs(w, wd, OutputGroups::PROBE | OutputGroups::TORQUE);
         r.t.push(t);
         r.w_probe.push(o.w_probe);
         r.tau_hub.push(o.tau_hub);

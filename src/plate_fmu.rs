@@ -26,7 +26,7 @@ use crate::config::{Config, ConfigError};
 use crate::fmi2::model::{FmuModel, ModelError, ModelInfo, StepOutcome};
 use crate::hub::Profile;
 use crate::integrators::{IntegrationError, Tolerances};
-use crate::model::{Outputs, Plate, Scratch};
+use crate::model::{OutputGroups, Outputs, Plate, Scratch};
 use crate::simulation::Simulation;
 use crate::variables::{self, vr, DEFAULT_MAX_STEPS};
 use std::path::Path;
@@ -47,7 +47,9 @@ pub struct PlateFmu {
     omega: f64,
     omega_dot: f64,
     max_steps: i32,
-    outputs: Option<Outputs>,
+    /// Outputs of the current state computed so far, and which groups of
+    /// them (each group is computed on its first read after a change).
+    outputs: Option<(Outputs, OutputGroups)>,
     /// Model Exchange: time and states as set by the master (see
     /// [`MeState`]); `None` in Co-Simulation and until the first Model
     /// Exchange state call, and dropped whenever the simulation is rebuilt.
@@ -186,21 +188,26 @@ impl PlateFmu {
         Ok(())
     }
 
-    fn current_outputs(&mut self) -> Result<Outputs, String> {
-        if let Some(o) = self.outputs {
-            return Ok(o);
+    /// The outputs with (at least) the groups `need` computed.
+    fn current_outputs(&mut self, need: OutputGroups) -> Result<Outputs, String> {
+        if let Some((o, have)) = self.outputs {
+            if have.contains(need) {
+                return Ok(o);
+            }
         }
         let (w, wd) = (self.omega, self.omega_dot);
         self.ensure_sim()?;
         let sim = self.sim.as_mut().unwrap();
-        let o = match &self.me {
+        let fresh = match &self.me {
             Some(me) => {
                 let (q, qd) = me.x.split_at(sim.plate.nd);
-                sim.outputs_of(q, qd, w, wd)
+                sim.outputs_of(q, qd, w, wd, need)
             }
-            None => sim.outputs(w, wd),
+            None => sim.outputs(w, wd, need),
         };
-        self.outputs = Some(o);
+        let (mut o, have) = self.outputs.unwrap_or((Outputs::NAN, OutputGroups::NONE));
+        o.merge(&fresh, need);
+        self.outputs = Some((o, have | need));
         Ok(o)
     }
 
@@ -287,8 +294,9 @@ impl FmuModel for PlateFmu {
                     self.derivatives_into(&mut dx)?;
                     return Ok(dx[nd + i]);
                 }
-                let o = self.current_outputs()?;
-                return variables::scalar_output(&o, r).ok_or_else(|| format!("no Real variable with value reference {r}"));
+                let g = variables::output_group(r).ok_or_else(|| format!("no Real variable with value reference {r}"))?;
+                let o = self.current_outputs(g)?;
+                return Ok(variables::scalar_output(&o, r).unwrap());
             }
         })
     }

@@ -3,7 +3,7 @@
 
 use crate::config::{Level, Method};
 use crate::integrators::{Dop853, Dopri5, IntegrationError, Integrator, Magnus4, Radau5, Stats, Tolerances};
-use crate::model::{Outputs, Plate, PlateSystem, Scratch};
+use crate::model::{OutputGroups, Outputs, Plate, PlateSystem, Scratch};
 
 /// Integrator chosen for a configuration (`solver.method`).
 pub fn make_integrator(method: Method, level: Level, dim: usize, tol: Tolerances) -> Box<dyn Integrator + Send> {
@@ -148,16 +148,17 @@ impl Simulation {
         r
     }
 
-    /// Outputs of the current state at hub rates (ω, ω̇).
-    pub fn outputs(&mut self, omega: f64, omega_dot: f64) -> Outputs {
+    /// Outputs (the groups `g`, the others NaN) of the current state at hub
+    /// rates (ω, ω̇).
+    pub fn outputs(&mut self, omega: f64, omega_dot: f64, g: OutputGroups) -> Outputs {
         let nd = self.plate.nd;
         let y = self.integ.y();
-        self.plate.outputs(&y[..nd], &y[nd..], omega, omega_dot, &mut self.scratch)
+        self.plate.outputs_in(&y[..nd], &y[nd..], omega, omega_dot, g, &mut self.scratch)
     }
 
-    /// Outputs of an arbitrary state (for observers).
-    pub fn outputs_of(&mut self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64) -> Outputs {
-        self.plate.outputs(q, qd, omega, omega_dot, &mut self.scratch)
+    /// Outputs (the groups `g`) of an arbitrary state (for observers).
+    pub fn outputs_of(&mut self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, g: OutputGroups) -> Outputs {
+        self.plate.outputs_in(q, qd, omega, omega_dot, g, &mut self.scratch)
     }
 
     /// The integrator's internal state (for FMU state save/restore).

@@ -13,7 +13,7 @@ use crate::config::{Config, Level};
 use crate::fmi2::model::{
     Causality, Dependency, DisplayUnit, Initial, ModelInfo, UnitDef, VarKind, Variable, Variability,
 };
-use crate::model::Outputs;
+use crate::model::{OutputGroups, Outputs};
 
 /// Value references (Real unless noted).
 pub mod vr {
@@ -98,6 +98,18 @@ pub fn scalar_output(o: &Outputs, r: u32) -> Option<f64> {
     })
 }
 
+/// The output group a scalar output belongs to (what must be computed to
+/// read it), by value reference.
+pub fn output_group(r: u32) -> Option<OutputGroups> {
+    Some(match r {
+        vr::W_PROBE => OutputGroups::PROBE,
+        vr::TAU_HUB | vr::H_AXIS | vr::J_AXIS => OutputGroups::TORQUE,
+        vr::J_EFF | vr::TAU_STATE => OutputGroups::J_EFF,
+        vr::E_KINETIC | vr::E_STRAIN | vr::E_JACOBI => OutputGroups::ENERGIES,
+        _ => return None,
+    })
+}
+
 /// CSV header of `plate simulate`: t, omega, omega_dot, then every output.
 pub fn csv_header(nd: usize) -> Vec<String> {
     let mut h = vec!["t".to_string(), "omega".into(), "omega_dot".into()];
@@ -107,6 +119,40 @@ pub fn csv_header(nd: usize) -> Vec<String> {
     h
 }
 
+/// Columns of `plate simulate --outputs SPEC`: `spec` is `all` or a
+/// comma-separated list of names of [`csv_header`] (`q` and `qd` stand for
+/// all modal coordinates or rates). Returns the indices into the header in
+/// header order, always starting with `t`, and the output groups they need.
+pub fn csv_columns(nd: usize, spec: &str) -> Result<(Vec<usize>, OutputGroups), String> {
+    let header = csv_header(nd);
+    if spec.trim() == "all" {
+        return Ok(((0..header.len()).collect(), OutputGroups::ALL));
+    }
+    let mut pick = vec![false; header.len()];
+    pick[0] = true;
+    let mut groups = OutputGroups::NONE;
+    for name in spec.split(',').map(str::trim) {
+        let hit: Vec<usize> = match name {
+            "q" => (3..3 + nd).collect(),
+            "qd" => (3 + nd..3 + 2 * nd).collect(),
+            _ => header.iter().position(|h| h == name).into_iter().collect(),
+        };
+        if hit.is_empty() && !(name == "q" || name == "qd") {
+            return Err(format!(
+                "--outputs: unknown column `{name}` (allowed: all, q, qd, omega, omega_dot, q[1..{nd}], qd[1..{nd}], {})",
+                SCALAR_OUTPUTS.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+            ));
+        }
+        for i in hit {
+            pick[i] = true;
+        }
+        if let Some((_, r)) = SCALAR_OUTPUTS.iter().find(|(n, _)| *n == name) {
+            groups = groups | output_group(*r).unwrap();
+        }
+    }
+    Ok(((0..header.len()).filter(|&i| pick[i]).collect(), groups))
+}
+
 /// One CSV row matching [`csv_header`].
 pub fn csv_row(t: f64, omega: f64, omega_dot: f64, q: &[f64], qd: &[f64], o: &Outputs, out: &mut Vec<f64>) {
     out.clear();
@@ -114,6 +160,33 @@ pub fn csv_row(t: f64, omega: f64, omega_dot: f64, q: &[f64], qd: &[f64], o: &Ou
     out.extend_from_slice(q);
     out.extend_from_slice(qd);
     out.extend(SCALAR_OUTPUTS.iter().map(|(_, r)| scalar_output(o, *r).unwrap()));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_columns_select_and_need_groups() {
+        let h = csv_header(2);
+        let names = |c: &[usize]| c.iter().map(|&i| h[i].as_str()).collect::<Vec<_>>().join(",");
+        let (c, g) = csv_columns(2, "all").unwrap();
+        assert_eq!(c.len(), h.len());
+        assert_eq!(g, OutputGroups::ALL);
+        let (c, g) = csv_columns(2, "w_probe").unwrap();
+        assert_eq!(names(&c), "t,w_probe");
+        assert_eq!(g, OutputGroups::PROBE);
+        let (c, g) = csv_columns(2, "tau_state, q,omega").unwrap();
+        assert_eq!(names(&c), "t,omega,q[1],q[2],tau_state");
+        assert!(g.contains(OutputGroups::J_EFF) && !g.contains(OutputGroups::ENERGIES) && !g.contains(OutputGroups::PROBE));
+        let (c, g) = csv_columns(2, "qd[2],energy.jacobi").unwrap();
+        assert_eq!(names(&c), "t,qd[2],energy.jacobi");
+        assert_eq!(g, OutputGroups::ENERGIES);
+        for bad in ["q[3]", "w", "", "w_probe,,q"] {
+            let e = csv_columns(2, bad).unwrap_err();
+            assert!(e.contains("unknown column"), "{bad}: {e}");
+        }
+    }
 }
 
 fn unit(name: &str, kg: i32, m: i32, s: i32, rad: i32) -> UnitDef {

@@ -206,7 +206,7 @@ fn run_simulation() -> Vec<Row> {
     for k in 0..STEPS {
         let t0 = sim.t();
         sim.advance(&hub, t0 + H, max_steps).unwrap_or_else(|e| panic!("step {k}: {e}"));
-        let o = sim.outputs(OMEGA, 0.0);
+        let o = sim.outputs(OMEGA, 0.0, rotating_plate::model::OutputGroups::ALL);
         rows.push([sim.t(), sim.q()[0], o.tau_hub, o.jacobi]);
     }
     rows
@@ -283,4 +283,41 @@ fn fmi_crate_fmu_state_round_trip() {
     assert!(inst.set_fmu_state(&restored).ok().is_ok());
     let third = run(&mut inst, t_saved);
     assert_eq!(first, third, "rerun after fmi2DeSerializeFMUstate");
+}
+
+/// Outputs are computed per group on first read (w_probe does not pay for the
+/// J_eff stencil): reading them one at a time, in any order, and after an
+/// input change gives exactly the values of the all-at-once computation at
+/// the FMU's state.
+#[test]
+fn lazy_output_groups_equal_full_outputs() {
+    let mut m = PlateFmu::from_config(Config::default()).unwrap();
+    m.set_real(vr::Q_START, Q1_START).unwrap();
+    m.setup_experiment(0.0, None, None).unwrap();
+    m.enter_initialization().unwrap();
+    m.exit_initialization().unwrap();
+    let plate = Plate::new(&Config::default());
+    let nd = plate.nd;
+    let mut scratch = plate.scratch();
+    let order = [vr::J_EFF, vr::W_PROBE, vr::E_JACOBI, vr::TAU_HUB, vr::TAU_STATE, vr::E_KINETIC, vr::H_AXIS, vr::E_STRAIN, vr::J_AXIS];
+    for k in 0..20 {
+        let (w, wd) = (OMEGA + 0.1 * k as f64, 3.0 - 0.2 * k as f64);
+        m.set_real(vr::OMEGA, w).unwrap();
+        m.set_real(vr::OMEGA_DOT, wd).unwrap();
+        m.do_step(H).unwrap();
+        // read a rotating subset first, then change ω̇ and read everything
+        for &r in order.iter().cycle().skip(k).take(3) {
+            let _ = m.get_real(r).unwrap();
+        }
+        let wd2 = wd + 1.0;
+        m.set_real(vr::OMEGA_DOT, wd2).unwrap();
+        let q: Vec<f64> = (0..nd as u32).map(|i| m.get_real(vr::Q + i).unwrap()).collect();
+        let qd: Vec<f64> = (0..nd as u32).map(|i| m.get_real(vr::QD + i).unwrap()).collect();
+        let want = plate.outputs(&q, &qd, m.get_real(vr::OMEGA).unwrap(), wd2, &mut scratch);
+        for &r in order.iter().cycle().skip(2 * k).take(order.len()) {
+            let got = m.get_real(r).unwrap();
+            let exp = variables::scalar_output(&want, r).unwrap();
+            assert_eq!(got.to_bits(), exp.to_bits(), "step {k}, vr {r}: {got} vs {exp}");
+        }
+    }
 }

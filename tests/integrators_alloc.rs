@@ -4,6 +4,7 @@
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
+use rotating_plate::model::OutputGroups;
 
 use rotating_plate::integrators::{
     Dop853, Dopri5, IntegrationError, Integrator, OdeSystem, Tolerances,
@@ -162,11 +163,11 @@ fn plate_step_loop_does_not_allocate() {
         let hub = Profile::Spinup { omega_s: 50.0, t_ramp: 0.05 };
         let f = move |t: f64| hub.eval(t);
         sim.advance(&f, 1e-3, 1_000_000).unwrap();
-        let _ = sim.outputs(1.0, 2.0);
+        let _ = sim.outputs(1.0, 2.0, OutputGroups::ALL);
         let before = allocations();
         for k in 2..=6 {
             sim.advance(&f, k as f64 * 1e-3, 1_000_000).unwrap();
-            let o = sim.outputs(f(k as f64 * 1e-3).0, f(k as f64 * 1e-3).1);
+            let o = sim.outputs(f(k as f64 * 1e-3).0, f(k as f64 * 1e-3).1, OutputGroups::ALL);
             assert!(o.tau_hub.is_finite());
         }
         let n = allocations() - before;

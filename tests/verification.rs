@@ -81,7 +81,7 @@ fn jacobi_drift(json: &str, omega: f64, amp: f64, periods: f64) -> f64 {
     let (mut sim, rec) = run_constant(plate, omega, &q0, &zero, t_end, t_end / 500.0);
     let mut drift: f64 = 0.0;
     for (_, q, qd) in &rec {
-        let hj = sim.outputs_of(q, qd, omega, 0.0).jacobi;
+        let hj = sim.outputs_of(q, qd, omega, 0.0, rotating_plate::model::OutputGroups::ENERGIES).jacobi;
         drift = drift.max((hj - h0).abs());
     }
     let e_vib = h0 - h_eq;

@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! plate modes    [--config C.json] [--omega W]
-//! plate simulate [--config C.json] --scene S.json --out out.csv
+//! plate simulate [--config C.json] --scene S.json --out out.csv [--outputs LIST]
 //! plate campbell [--config C.json] --omega-max W --points N
 //! plate fmu      [--config C.json] --out fmu/RotatingPlate.fmu
 //! plate recommend [--config C.json] [--scene S.json] [--target E] [--t-end T]
@@ -21,7 +21,10 @@ use std::process::ExitCode;
 
 const USAGE: &str = "usage:
   plate modes    [--config C.json] [--omega W]
-  plate simulate [--config C.json] --scene S.json --out out.csv
+  plate simulate [--config C.json] --scene S.json --out out.csv [--outputs LIST]
+      LIST: all (default) or comma-separated CSV columns (t is always
+      written; q, qd = every modal coordinate, rate); only the outputs
+      listed are computed (J_eff and the energies cost the most)
   plate campbell [--config C.json] --omega-max W --points N
   plate fmu      [--config C.json] --out fmu/RotatingPlate.fmu
   plate recommend [--config C.json] [--scene S.json] [--target E] [--t-end T]
@@ -131,11 +134,11 @@ fn run(args: &[String]) -> Result<(), String> {
             Ok(())
         }
         "simulate" => {
-            let f = parse_flags(rest, &["config", "scene", "out"])?;
+            let f = parse_flags(rest, &["config", "scene", "out", "outputs"])?;
             let cfg = load_config(&f)?;
             let scene = load_scene(&f)?;
             let out_path = f.get("out").ok_or("option `--out` is required")?;
-            simulate(&cfg, &scene, out_path)
+            simulate(&cfg, &scene, out_path, f.get("outputs").map(String::as_str).unwrap_or("all"))
         }
         "fmu" => {
             let f = parse_flags(rest, &["config", "out"])?;
@@ -282,25 +285,33 @@ fn recommend(
     Ok(())
 }
 
-fn simulate(cfg: &Config, scene: &Scene, out_path: &str) -> Result<(), String> {
+fn simulate(cfg: &Config, scene: &Scene, out_path: &str, outputs: &str) -> Result<(), String> {
     let t0 = std::time::Instant::now();
     let plate = Plate::new(cfg);
     let t_asm = t0.elapsed();
     let nd = plate.nd;
     let n_points = plate.asm.pts.len();
+    let (columns, groups) = variables::csv_columns(nd, outputs)?;
     let mut sim = Simulation::new(plate);
     let file = std::fs::File::create(out_path).map_err(|e| format!("cannot write {out_path}: {e}"))?;
     let mut w = std::io::BufWriter::new(file);
-    writeln!(w, "{}", variables::csv_header(nd).join(",")).map_err(|e| e.to_string())?;
+    let header = variables::csv_header(nd);
+    let names: Vec<&str> = columns.iter().map(|&i| header[i].as_str()).collect();
+    writeln!(w, "{}", names.join(",")).map_err(|e| e.to_string())?;
     let profile = scene.profile.clone();
     let hub = move |t: f64| profile.eval(t);
     let mut row = Vec::new();
     let mut write_row = |sim: &mut Simulation, t: f64, q: &[f64], qd: &[f64], w: &mut dyn Write| -> std::io::Result<()> {
         let (om, omd) = hub(t);
-        let o = sim.outputs_of(q, qd, om, omd);
+        let o = sim.outputs_of(q, qd, om, omd, groups);
         variables::csv_row(t, om, omd, q, qd, &o, &mut row);
-        let text: Vec<String> = row.iter().map(|v| format!("{v:.12e}")).collect();
-        writeln!(w, "{}", text.join(","))
+        for (k, &i) in columns.iter().enumerate() {
+            if k > 0 {
+                w.write_all(b",")?;
+            }
+            write!(w, "{:.12e}", row[i])?;
+        }
+        w.write_all(b"\n")
     };
     let q0 = sim.q().to_vec();
     let qd0 = sim.qd().to_vec();

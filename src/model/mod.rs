@@ -25,7 +25,7 @@ mod outputs;
 
 pub use assembly::Assembly;
 pub use modes::Frequencies;
-pub use outputs::Outputs;
+pub use outputs::{OutputGroups, Outputs};
 
 use crate::config::{Config, Level};
 use nalgebra::{DMatrix, DVector, DVectorView, DVectorViewMut};

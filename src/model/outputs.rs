@@ -39,40 +39,115 @@ pub struct Outputs {
     pub j_axis: f64,
 }
 
+/// Which groups of [`Outputs`] to compute: a bit set, so a caller that
+/// reads only the probe does not pay for the torque stencil or the energies.
+/// Fields of groups not asked for are NaN.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct OutputGroups(u8);
+
+impl OutputGroups {
+    /// Nothing.
+    pub const NONE: OutputGroups = OutputGroups(0);
+    /// `w_probe` (one dot product).
+    pub const PROBE: OutputGroups = OutputGroups(1);
+    /// `tau_hub`, `h_axis`, `j_axis` (one torque evaluation: q̈ and the
+    /// in-plane rates).
+    pub const TORQUE: OutputGroups = OutputGroups(2);
+    /// `j_eff`, `tau_state` (the ω̇ stencil: 1 more torque evaluation at
+    /// levels rigid, linear, full, 4 more at the condensed levels).
+    pub const J_EFF: OutputGroups = OutputGroups(4);
+    /// `kinetic`, `strain`, `jacobi`.
+    pub const ENERGIES: OutputGroups = OutputGroups(8);
+    /// Everything.
+    pub const ALL: OutputGroups = OutputGroups(15);
+
+    /// True if every group of `other` is in `self`.
+    pub fn contains(self, other: OutputGroups) -> bool {
+        self.0 & other.0 == other.0
+    }
+}
+
+impl std::ops::BitOr for OutputGroups {
+    type Output = OutputGroups;
+    fn bitor(self, o: OutputGroups) -> OutputGroups {
+        OutputGroups(self.0 | o.0)
+    }
+}
+
+impl Outputs {
+    /// All fields NaN (nothing computed).
+    pub const NAN: Outputs = Outputs {
+        w_probe: f64::NAN,
+        tau_hub: f64::NAN,
+        j_eff: f64::NAN,
+        tau_state: f64::NAN,
+        kinetic: f64::NAN,
+        strain: f64::NAN,
+        jacobi: f64::NAN,
+        h_axis: f64::NAN,
+        j_axis: f64::NAN,
+    };
+
+    /// Copy the fields of the groups `g` from `o`.
+    pub fn merge(&mut self, o: &Outputs, g: OutputGroups) {
+        if g.contains(OutputGroups::PROBE) {
+            self.w_probe = o.w_probe;
+        }
+        if g.contains(OutputGroups::TORQUE) {
+            (self.tau_hub, self.h_axis, self.j_axis) = (o.tau_hub, o.h_axis, o.j_axis);
+        }
+        if g.contains(OutputGroups::J_EFF) {
+            (self.j_eff, self.tau_state) = (o.j_eff, o.tau_state);
+        }
+        if g.contains(OutputGroups::ENERGIES) {
+            (self.kinetic, self.strain, self.jacobi) = (o.kinetic, o.strain, o.jacobi);
+        }
+    }
+}
+
 impl Plate {
     /// All outputs at state (q, q̇) and hub rates (ω, ω̇). No allocation.
     pub fn outputs(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, s: &mut Scratch) -> Outputs {
+        self.outputs_in(q, qd, omega, omega_dot, OutputGroups::ALL, s)
+    }
+
+    /// The outputs of the groups `g` (the others NaN). No allocation.
+    pub fn outputs_in(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, g: OutputGroups, s: &mut Scratch) -> Outputs {
+        let mut o = Outputs::NAN;
         let n3 = self.asm.n3;
-        let w_probe = if self.nd > 0 { self.asm.probe.dot(&DVectorView::from_slice(&q[..n3], n3)) } else { 0.0 };
-        let (tau, h, j_axis) = self.torque(q, qd, omega, omega_dot, s);
-        // τ is a polynomial of degree ≤ 3 in ω̇ (affine at levels rigid, linear,
-        // full): the 5-point stencil differentiates it exactly, so the step
-        // can be large against round-off.
-        let dw = omega_dot.abs().max(1.0);
-        let j_eff = if self.nd == 0 {
-            self.asm.j0 // rigid: τ = J₀ ω̇ exactly
-        } else if matches!(self.level, Level::Linear | Level::Full) {
-            // affine in ω̇: one difference is exact (up to round-off)
-            (self.torque(q, qd, omega, omega_dot + dw, s).0 - tau) / dw
-        } else {
-            let mut t = [0.0; 4];
-            for (k, m) in [2.0, 1.0, -1.0, -2.0].iter().enumerate() {
-                t[k] = self.torque(q, qd, omega, omega_dot + m * dw, s).0;
-            }
-            (-t[0] + 8.0 * t[1] - 8.0 * t[2] + t[3]) / (12.0 * dw)
-        };
-        let (kinetic, strain, jacobi) = self.energies(q, qd, omega, omega_dot, s);
-        Outputs {
-            w_probe,
-            tau_hub: tau,
-            j_eff,
-            tau_state: tau - j_eff * omega_dot,
-            kinetic,
-            strain,
-            jacobi,
-            h_axis: h,
-            j_axis,
+        if g.contains(OutputGroups::PROBE) {
+            o.w_probe = if self.nd > 0 { self.asm.probe.dot(&DVectorView::from_slice(&q[..n3], n3)) } else { 0.0 };
         }
+        let want_jeff = g.contains(OutputGroups::J_EFF);
+        if want_jeff || g.contains(OutputGroups::TORQUE) {
+            let (tau, h, j_axis) = self.torque(q, qd, omega, omega_dot, s);
+            if g.contains(OutputGroups::TORQUE) {
+                (o.tau_hub, o.h_axis, o.j_axis) = (tau, h, j_axis);
+            }
+            if want_jeff {
+                // τ is a polynomial of degree ≤ 3 in ω̇ (affine at levels rigid,
+                // linear, full): the 5-point stencil differentiates it exactly,
+                // so the step can be large against round-off.
+                let dw = omega_dot.abs().max(1.0);
+                o.j_eff = if self.nd == 0 {
+                    self.asm.j0 // rigid: τ = J₀ ω̇ exactly
+                } else if matches!(self.level, Level::Linear | Level::Full) {
+                    // affine in ω̇: one difference is exact (up to round-off)
+                    (self.torque(q, qd, omega, omega_dot + dw, s).0 - tau) / dw
+                } else {
+                    let mut t = [0.0; 4];
+                    for (k, m) in [2.0, 1.0, -1.0, -2.0].iter().enumerate() {
+                        t[k] = self.torque(q, qd, omega, omega_dot + m * dw, s).0;
+                    }
+                    (-t[0] + 8.0 * t[1] - 8.0 * t[2] + t[3]) / (12.0 * dw)
+                };
+                o.tau_state = tau - o.j_eff * omega_dot;
+            }
+        }
+        if g.contains(OutputGroups::ENERGIES) {
+            (o.kinetic, o.strain, o.jacobi) = self.energies(q, qd, omega, omega_dot, s);
+        }
+        o
     }
 
     /// In-plane response −K_mm⁻¹ ∫ Bᵀ C ε to the strains in s.ex, s.ey, s.gm,

@@ -358,3 +358,38 @@ fn quadratic_membrane_equals_point_evaluation() {
     let big = Plate::new(&Config::from_json(r#"{"level":"nonlinear","modes":{"transverse":[12,12]}}"#).unwrap());
     assert!(big.quad.is_none());
 }
+
+/// Each output group computed alone equals the same fields of the full
+/// computation (bit for bit), and leaves the other fields NaN; at every level.
+#[test]
+fn output_groups_compute_only_what_is_asked() {
+    use super::outputs::OutputGroups as G;
+    for level in ["rigid", "linear", "stiffened", "nonlinear", "full"] {
+        let c = cfg(&format!(r#"{{"level": "{level}", "boundary": "cfff", "inplane": "root", "modes": {{"transverse": [2, 2], "inplane": [2, 2]}}}}"#));
+        let p = Plate::new(&c);
+        let nd = p.nd;
+        let q: Vec<f64> = (0..nd).map(|i| c.plate.h * 0.5 / (1.0 + i as f64)).collect();
+        let qd: Vec<f64> = (0..nd).map(|i| 0.2 * (i as f64 - 0.5)).collect();
+        let mut s = p.scratch();
+        let all = p.outputs(&q, &qd, 3.0, 1.5, &mut s);
+        let fields = |o: &Outputs| [o.w_probe, o.tau_hub, o.h_axis, o.j_axis, o.j_eff, o.tau_state, o.kinetic, o.strain, o.jacobi];
+        let full = fields(&all);
+        assert!(full.iter().all(|v| v.is_finite()), "{level}: {all:?}");
+        let groups = [(G::PROBE, 0..1), (G::TORQUE, 1..4), (G::J_EFF, 4..6), (G::ENERGIES, 6..9)];
+        for (g, range) in groups.iter().cloned() {
+            let o = fields(&p.outputs_in(&q, &qd, 3.0, 1.5, g, &mut s));
+            for k in 0..9 {
+                if range.contains(&k) {
+                    assert_eq!(o[k].to_bits(), full[k].to_bits(), "{level} {g:?} field {k}");
+                } else {
+                    assert!(o[k].is_nan(), "{level} {g:?} field {k} computed: {}", o[k]);
+                }
+            }
+        }
+        let mut m = Outputs::NAN;
+        for (g, _) in groups.iter().cloned() {
+            m.merge(&p.outputs_in(&q, &qd, 3.0, 1.5, g, &mut s), g);
+        }
+        assert_eq!(fields(&m).map(f64::to_bits), full.map(f64::to_bits), "{level}: merged groups");
+    }
+}

@@ -57,7 +57,7 @@ def fmu_run(fmu, h: float):
     return np.array(ts), np.array(rows), names
 
 
-def simulate(plate, tmp_path, n: int, scene: dict, tag: str, solver: dict | None = None):
+def simulate(plate, tmp_path, n: int, scene: dict, tag: str, solver: dict | None = None, outputs: str | None = None):
     cfg = {"initial": {"q": [Q1_START] + [0.0] * (n - 1)}}
     if solver:
         cfg["solver"] = solver
@@ -65,7 +65,8 @@ def simulate(plate, tmp_path, n: int, scene: dict, tag: str, solver: dict | None
     cfg_path.write_text(json.dumps(cfg))
     scene_path.write_text(json.dumps(scene))
     r = subprocess.run(
-        [str(plate), "simulate", "--config", str(cfg_path), "--scene", str(scene_path), "--out", str(out)],
+        [str(plate), "simulate", "--config", str(cfg_path), "--scene", str(scene_path), "--out", str(out)]
+        + (["--outputs", outputs] if outputs else []),
         capture_output=True, text=True, timeout=300,
     )
     assert r.returncode == 0, f"plate simulate failed: {r.stderr}"
@@ -155,3 +156,23 @@ def test_fmu_converges_to_smooth_spinup_scene(default_fmu, plate, tmp_path, fmu_
     assert d_same <= 5e-5 * scale, f"FMU vs plate simulate (same config): max|dq| = {d_same:.3e} > 5e-5·max|q|"
     assert d1 <= 3e-5 * scale, f"h=1e-3: max|dq| = {d1:.3e} > 3e-5·max|q|"
     assert d2 * 1.5 <= d1, f"error does not shrink with h: {d1:.3e} (h=1e-3) vs {d2:.3e} (h=5e-4)"
+
+
+def test_simulate_outputs_selects_columns(plate, tmp_path):
+    """`plate simulate --outputs` writes t and the listed columns (q = every
+    q[i]), with the values of the default all-columns run bit for bit (the
+    same integration; unselected outputs are simply not computed), and
+    refuses an unknown column naming the allowed ones."""
+    scene = {"profile": "spinup", "omega_s": 6.283, "t_ramp": 0.05, "t_end": 0.02, "dt_out": 1e-3}
+    h_all, d_all = simulate(plate, tmp_path, 9, scene, "all")
+    h_sel, d_sel = simulate(plate, tmp_path, 9, scene, "sel", outputs="J_eff,q,w_probe")
+    assert h_sel == ["t"] + [f"q[{i}]" for i in range(1, 10)] + ["w_probe", "J_eff"]
+    assert d_sel.shape == (21, len(h_sel))
+    np.testing.assert_array_equal(d_sel, columns(h_all, d_all, h_sel))
+    h_p, d_p = simulate(plate, tmp_path, 9, scene, "probe", outputs="w_probe")
+    assert h_p == ["t", "w_probe"]
+    np.testing.assert_array_equal(d_p, columns(h_all, d_all, h_p))
+    cfg, sc = tmp_path / "cfg_all.json", tmp_path / "scene_all.json"
+    r = subprocess.run([str(plate), "simulate", "--config", str(cfg), "--scene", str(sc), "--out", str(tmp_path / "x.csv"), "--outputs", "w_probe,tau"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "unknown column `tau`" in r.stderr and "tau_hub" in r.stderr, r.stderr
