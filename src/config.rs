@@ -47,6 +47,7 @@ impl Method {
             Method::Dopri5 => "dopri5",
             Method::Dop853 => "dop853",
             Method::Magnus => "magnus",
+            Method::Cexp => "cexp",
             Method::Radau5 => "radau5",
         }
     }
@@ -97,6 +98,10 @@ pub enum Method {
     Magnus,
     /// Radau IIA order 5, implicit (stiff: full level, many modes, thin plates).
     Radau5,
+    /// Cached exponential with a second-order Dyson correction (levels
+    /// linear, stiffened): exact oscillation, steps land on the
+    /// communication/output points.
+    Cexp,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -431,10 +436,14 @@ impl Config {
             return Err(err("solver.rtol", format!("value {rtol} is not allowed: must lie in [1e-14, 1)")));
         }
         positive("solver.atol", self.solver.atol)?;
-        if self.solver.method == Method::Magnus && !matches!(self.level, Level::Linear | Level::Stiffened | Level::Rigid) {
+        if matches!(self.solver.method, Method::Magnus | Method::Cexp) && !matches!(self.level, Level::Linear | Level::Stiffened | Level::Rigid) {
             return Err(err(
                 "solver.method",
-                format!("value \"magnus\" is not allowed with level \"{}\": the Magnus integrator needs a linear level (linear, stiffened)", self.level.name()),
+                format!(
+                    "value \"{}\" is not allowed with level \"{}\": this exponential integrator needs a linear level (linear, stiffened)",
+                    self.solver.method.name(),
+                    self.level.name()
+                ),
             ));
         }
         let n = self.n_states();
@@ -524,6 +533,7 @@ mod tests {
             (r#"{"solver":{"rtol":0}}"#, "solver.rtol"),
             (r#"{"solver":{"atol":-1}}"#, "solver.atol"),
             (r#"{"solver":{"method":"euler"}}"#, "solver.method"),
+            (r#"{"level":"nonlinear","solver":{"method":"cexp"}}"#, "solver.method"),
             (r#"{"level":"full","solver":{"method":"magnus"}}"#, "solver.method"),
             (r#"{"initial":{"q":[1,2]}}"#, "initial.q"),
             (r#"{"plate":{"a":"wide"}}"#, "plate.a"),

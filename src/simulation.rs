@@ -2,7 +2,7 @@
 //! FMU both drive. Knows nothing of FMI or files.
 
 use crate::config::{Level, Method};
-use crate::integrators::{Dop853, Dopri5, IntegrationError, Integrator, Magnus4, Radau5, Stats, Tolerances};
+use crate::integrators::{CachedExp, Dop853, Dopri5, IntegrationError, Integrator, Magnus4, Radau5, Stats, Tolerances};
 use crate::model::{OutputGroups, Outputs, Plate, PlateSystem, Scratch};
 
 /// Integrator chosen for a configuration (`solver.method`).
@@ -11,6 +11,7 @@ pub fn make_integrator(method: Method, level: Level, dim: usize, tol: Tolerances
         Method::Dopri5 => Box::new(Dopri5::new(dim, tol)),
         Method::Magnus => Box::new(Magnus4::new(dim, tol)),
         Method::Radau5 => Box::new(Radau5::new(dim, tol)),
+        Method::Cexp => Box::new(CachedExp::new(dim, tol)),
         _ => Box::new(Dop853::new(dim, tol)),
     }
 }

@@ -62,7 +62,7 @@ fn axpy_m(y: &mut DMatrix<f64>, a: f64, x: &DMatrix<f64>) {
     }
 }
 
-fn one_norm(m: &DMatrix<f64>) -> f64 {
+pub(crate) fn one_norm(m: &DMatrix<f64>) -> f64 {
     (0..m.ncols()).map(|j| m.column(j).iter().map(|x| x.abs()).sum::<f64>()).fold(0.0, f64::max)
 }
 

@@ -13,6 +13,7 @@ mod dense_lu;
 mod radau5;
 pub mod expm;
 mod magnus;
+mod cexp;
 mod rk_common;
 #[cfg(test)]
 mod test_systems;
@@ -21,6 +22,7 @@ pub use dop853::Dop853;
 pub use dopri5::Dopri5;
 pub use radau5::Radau5;
 pub use magnus::Magnus4;
+pub use cexp::CachedExp;
 
 /// A first-order system `y' = f(t, y)` of fixed dimension.
 ///
@@ -36,6 +38,18 @@ pub trait OdeSystem {
     fn augmented_linear(&mut self, _t: f64, _m: &mut nalgebra::DMatrix<f64>) -> bool {
         false
     }
+
+    /// For linear systems whose augmented matrix is a fixed combination
+    /// `Σ_k c_k(t) B_k` of constant (dim+1)² matrices with `c_0 = 1`: the
+    /// number of terms K+1 (0, the default: not of this form).
+    fn linear_terms(&self) -> usize {
+        0
+    }
+    /// `B_k` into `m` ((dim+1) × (dim+1), zeroed by the caller or not:
+    /// every entry is written).
+    fn linear_term(&self, _k: usize, _m: &mut nalgebra::DMatrix<f64>) {}
+    /// `c_k(t)`, k = 0..linear_terms(), into `c` (`c[0] = 1`).
+    fn linear_coefficients(&mut self, _t: f64, _c: &mut [f64]) {}
 
     /// Jacobian `∂f/∂y` at `(t, y)` into `jac` (dim × dim, column-major),
     /// for implicit integrators ([`Radau5`]). `f0 = f(t, y)` is already

@@ -307,6 +307,37 @@ impl Plate {
         true
     }
 
+    /// The augmented matrix of the linear levels as Σ_k c_k B_k with
+    /// c = (1, ω, ω², ω̇) (rad/s, rad²/s², rad/s²): B_0 holds I, −K̂, −D̂;
+    /// B_1 = −2Ĝ (velocity block); B_2 = −Ĉ and −b̂_c; B_3 = −Ê and −b̂_e.
+    /// Writes B_k for k < 4 and returns true at the linear levels.
+    pub fn linear_term(&self, k: usize, m: &mut DMatrix<f64>) -> bool {
+        let (true, Some(l)) = (self.is_linear(), &self.lin) else { return false };
+        let n = self.nd;
+        m.fill(0.0);
+        for i in 0..n {
+            for j in 0..n {
+                match k {
+                    0 => {
+                        m[(n + i, j)] = -l.k[(i, j)];
+                        m[(n + i, n + j)] = -l.d[(i, j)];
+                    }
+                    1 => m[(n + i, n + j)] = -2.0 * l.g[(i, j)],
+                    2 => m[(n + i, j)] = -l.c[(i, j)],
+                    3 => m[(n + i, j)] = -l.e[(i, j)],
+                    _ => return false,
+                }
+            }
+            match k {
+                0 => m[(i, n + i)] = 1.0,
+                2 => m[(n + i, 2 * n)] = -l.bc[i],
+                3 => m[(n + i, 2 * n)] = -l.be[i],
+                _ => {}
+            }
+        }
+        true
+    }
+
     /// Rayleigh damping C_d = α M + β K (α in 1/s, β in s).
     pub fn set_damping(&mut self, alpha: f64, beta: f64) {
         self.cfg.damping.alpha = alpha;
@@ -604,6 +635,20 @@ impl crate::integrators::OdeSystem for PlateSystem<'_> {
         let (omega, omega_dot) = (self.hub)(t);
         self.evaluations += 1;
         self.plate.augmented_linear(omega, omega_dot, m)
+    }
+    fn linear_terms(&self) -> usize {
+        if self.plate.is_linear() && self.plate.nd > 0 {
+            4
+        } else {
+            0
+        }
+    }
+    fn linear_term(&self, k: usize, m: &mut DMatrix<f64>) {
+        self.plate.linear_term(k, m);
+    }
+    fn linear_coefficients(&mut self, t: f64, c: &mut [f64]) {
+        let (omega, omega_dot) = (self.hub)(t);
+        c.copy_from_slice(&[1.0, omega, omega * omega, omega_dot]);
     }
     fn jacobian(&mut self, t: f64, y: &[f64], f0: &[f64], jac: &mut DMatrix<f64>, work: &mut [f64]) -> u64 {
         let (omega, omega_dot) = (self.hub)(t);

@@ -1,0 +1,845 @@
+//! Cached-exponential integrator for linear systems whose augmented matrix
+//! is a fixed combination of constant matrices,
+//! `Ã(t) = Σ_k c_k(t) B_k` with `c_0 = 1` ([`OdeSystem::linear_terms`]):
+//! the plate's `linear` and `stiffened` levels, where `c = (1, ω, ω², ω̇)`.
+//!
+//! **Step.** With a reference `Ã_r = Σ_k c_k^r B_k` and the deviations
+//! `δc_k(t₀ + s) ≈ a_k + b_k s/h` (secant over the step: `a_k = c_k(t₀) − c_k^r`,
+//! `b_k = c_k(t₀ + h) − c_k(t₀)`), one step of length h from `z₀ = [y₀; 1]`
+//! is the variation-of-constants (Dyson) expansion about the reference flow
+//! `E = exp(hÃ_r)` to second order:
+//!
+//! ```text
+//! P  = Σ_k a_k F_k + b_k G_k,
+//! F_k = ∫₀ʰ e^{(h−s)Ã_r} B_k e^{sÃ_r} ds,  G_k = ∫₀ʰ (s/h) e^{(h−s)Ã_r} B_k e^{sÃ_r} ds,
+//! z₁ = E z₀ + P z₀ + ½ P E⁻¹ P z₀.
+//! ```
+//!
+//! The deviations are in fact modelled as quadratics through their values at
+//! t₀, t₀ + h/2, t₀ + h (`+ d_k H_k`, `H_k` with weight (s/h)²), which is
+//! exact for the FMU's input model (ω linear, ω̇ constant in a step).
+//! `E`, `E⁻¹`, `F_k`, `G_k`, `H_k` are computed once per (h, c^r) by Van
+//! Loan's block exponential: the blocks (1,2), (1,3), (1,4) of
+//! `exp([[hÃ_r, hB_k, 0, 0], [0, hÃ_r, I, 0], [0, 0, hÃ_r, 2I], [0, 0, 0, hÃ_r]])`
+//! are `F_k`, `G_k`, `H_k` (C. F. Van Loan, IEEE TAC 23, 1978). A step then costs a few
+//! matrix–vector products of size dim + 1, whatever the frequencies: the
+//! oscillation is propagated exactly by `E` and the method is stable for any
+//! h (no stability limit; the step is set by how far the coefficients move
+//! from the reference, not by the periods).
+//!
+//! **Accuracy and control.** The last term is the exact second-order term
+//! when the `δA` commute with `Ã_r`; the commutator part, the terms of
+//! third order in `δc` and cubic variations of `δc_k` inside a step are
+//! neglected. The local error estimate is the size of the second-order
+//! term (weighted RMS norm, weights `atol + rtol · max(|y₀|, |y₁|)`): the
+//! neglected commutator part is of the same order; plus the miss of the
+//! quadratic coefficient model at t₀ + h/4 and t₀ + 3h/4 times ‖F_k z₀‖,
+//! which catches kinks of the hub motion inside a step (a table profile):
+//! the step is halved until the kink is resolved (costly: a rebuild per
+//! length; `auto` hands such stretches to DOP853). A rejected step first rebuilds the
+//! cache about the step's midpoint (the reference has drifted), then halves
+//! h. The step lands on the requested times (and observation points), so no
+//! dense output is needed; steps of (nearly) equal length reuse the cache,
+//! whose length is matched within a few ulp of t.
+//!
+//! **Cost.** A rebuild is `2 + K` exponentials (sizes dim+1 and
+//! 4(dim+1)); a step is `5K + 2` matrix–vector products with `K` the
+//! number of non-zero `B_k`, k ≥ 1. Worth it when the coefficients change slowly
+//! against the step (spin-ups over many periods, constant speed) — for the
+//! paper's scene one 1 ms doStep is one step. No allocation after the
+//! first call.
+
+use super::expm::Expm;
+use super::{IntegrationError, Integrator, OdeSystem, Stats, Tolerances};
+use nalgebra::{DMatrix, DVector};
+
+/// Caches of the exponentials for one (h, c^r).
+struct Cache {
+    h: f64,
+    c_ref: Vec<f64>,
+    e: DMatrix<f64>,
+    einv: DMatrix<f64>,
+    f: Vec<DMatrix<f64>>,
+    g: Vec<DMatrix<f64>>,
+    hq: Vec<DMatrix<f64>>,
+    valid: bool,
+}
+
+pub struct CachedExp {
+    dim: usize,
+    tol: Tolerances,
+    t: f64,
+    y: Vec<f64>,
+    /// Largest step length allowed by the error control so far (0: none yet).
+    h_max: f64,
+    stats: Stats,
+    /// B_k, k = 0..K (empty until the first call).
+    terms: Vec<DMatrix<f64>>,
+    /// Indices k ≥ 1 of the non-zero B_k.
+    pub(crate) active: Vec<usize>,
+    cache: Cache,
+    /// A cache to rebuild bit-identically after `restore` (h, c^r).
+    pending: Option<(f64, Vec<f64>)>,
+    small: Expm,
+    big: Expm,
+    mbig: DMatrix<f64>,
+    ebig: DMatrix<f64>,
+    mtmp: DMatrix<f64>,
+    msc: DMatrix<f64>,
+    d_small: Vec<f64>,
+    d_big: Vec<f64>,
+    c0: Vec<f64>,
+    c1: Vec<f64>,
+    cm: Vec<f64>,
+    /// c at t + h/4 and t + 3h/4: checks of the quadratic model.
+    cq1: Vec<f64>,
+    cq3: Vec<f64>,
+    /// c at time `c_t_time` (the end of the last step; NaN: none), to
+    /// avoid re-evaluating.
+    c_t: Vec<f64>,
+    c_t_time: f64,
+    z: DVector<f64>,
+    z1: DVector<f64>,
+    p: DVector<f64>,
+    w: DVector<f64>,
+    v: DVector<f64>,
+    second: DVector<f64>,
+    u: Vec<DVector<f64>>,
+    y_saved: Vec<f64>,
+    /// Accepted steps in a row with a small error (to let h_max grow).
+    quiet: u32,
+    /// Accepted steps since the last rebuild.
+    since_rebuild: u64,
+    /// Cost rate of a rival integrator per unit of the system's fastest
+    /// rate ρ (flops per simulated second per 1/s: the rival's rate is
+    /// `rival_per_rho · ρ`, ρ from the last rebuild); when > 0, a rebuild
+    /// that would make this one dearer ends the call early
+    /// ([`CachedExp::stopped_early`]) for the caller to switch
+    /// ([`super::LinearAuto`]).
+    pub rival_per_rho: f64,
+    /// The last call returned before its end time (see `rival_rate`).
+    pub stopped_early: bool,
+    /// Cache rebuilds (exponential sets computed) since `reset`, not
+    /// counting the rebuild of a restored cache.
+    pub rebuilds: u64,
+    /// 1-norm of the balanced Ã_r of the last rebuild (1/s): an upper
+    /// estimate of the spectral radius, the fastest rate of the system.
+    pub rho: f64,
+}
+
+impl CachedExp {
+    pub fn new(dim: usize, tol: Tolerances) -> Self {
+        let n = dim + 1;
+        CachedExp {
+            dim,
+            tol,
+            t: 0.0,
+            y: vec![0.0; dim],
+            h_max: 0.0,
+            stats: Stats::default(),
+            terms: Vec::new(),
+            active: Vec::new(),
+            cache: Cache { h: 0.0, c_ref: Vec::new(), e: DMatrix::zeros(n, n), einv: DMatrix::zeros(n, n), f: Vec::new(), g: Vec::new(), hq: Vec::new(), valid: false },
+            pending: None,
+            small: Expm::new(n),
+            big: Expm::new(4 * n),
+            mbig: DMatrix::zeros(4 * n, 4 * n),
+            ebig: DMatrix::zeros(4 * n, 4 * n),
+            mtmp: DMatrix::zeros(n, n),
+            msc: DMatrix::zeros(n, n),
+            d_small: vec![1.0; n],
+            d_big: vec![1.0; 4 * n],
+            c0: Vec::new(),
+            c1: Vec::new(),
+            cm: Vec::new(),
+            cq1: Vec::new(),
+            cq3: Vec::new(),
+            c_t: Vec::new(),
+            c_t_time: f64::NAN,
+            z: DVector::zeros(n),
+            z1: DVector::zeros(n),
+            p: DVector::zeros(n),
+            w: DVector::zeros(n),
+            v: DVector::zeros(n),
+            second: DVector::zeros(n),
+            u: Vec::new(),
+            y_saved: vec![0.0; dim],
+            quiet: 0,
+            since_rebuild: 0,
+            rival_per_rho: 0.0,
+            stopped_early: false,
+            rebuilds: 0,
+            rho: 0.0,
+        }
+    }
+
+    /// Read the B_k of the system once.
+    fn load_terms(&mut self, sys: &mut dyn OdeSystem) -> Result<(), IntegrationError> {
+        if !self.terms.is_empty() {
+            return Ok(());
+        }
+        let kk = sys.linear_terms();
+        if kk == 0 || sys.dim() != self.dim {
+            return Err(IntegrationError::BadArgument(
+                "the cached-exponential integrator needs a linear system Ã(t) = Σ c_k(t) B_k (levels linear, stiffened)".into(),
+            ));
+        }
+        let n = self.dim + 1;
+        self.terms = (0..kk)
+            .map(|k| {
+                let mut m = DMatrix::zeros(n, n);
+                sys.linear_term(k, &mut m);
+                m
+            })
+            .collect();
+        self.active = (1..kk).filter(|&k| self.terms[k].iter().any(|&x| x != 0.0)).collect();
+        self.cache.f = (0..kk).map(|_| DMatrix::zeros(n, n)).collect();
+        self.cache.g = (0..kk).map(|_| DMatrix::zeros(n, n)).collect();
+        self.cache.hq = (0..kk).map(|_| DMatrix::zeros(n, n)).collect();
+        self.cache.c_ref = vec![0.0; kk];
+        self.c0 = vec![0.0; kk];
+        self.c1 = vec![0.0; kk];
+        self.cm = vec![0.0; kk];
+        self.cq1 = vec![0.0; kk];
+        self.cq3 = vec![0.0; kk];
+        self.c_t = vec![0.0; kk];
+        self.u = (0..kk).map(|_| DVector::zeros(n)).collect();
+        Ok(())
+    }
+
+    fn coefficients(sys: &mut dyn OdeSystem, t: f64, c: &mut [f64]) -> Result<(), IntegrationError> {
+        sys.linear_coefficients(t, c);
+        if c.iter().all(|x| x.is_finite()) {
+            Ok(())
+        } else {
+            Err(IntegrationError::NonFinite { t })
+        }
+    }
+
+    /// Compute E, E⁻¹, F_k, G_k for step h about the coefficients in
+    /// `cache.c_ref`. No allocation.
+    fn rebuild(&mut self, h: f64) -> Result<(), IntegrationError> {
+        let n = self.dim + 1;
+        self.cache.valid = false;
+        self.cache.h = h;
+        // hÃ_r
+        self.mtmp.fill(0.0);
+        for (k, b) in self.terms.iter().enumerate() {
+            let ck = h * self.cache.c_ref[k];
+            if ck != 0.0 {
+                self.mtmp.zip_apply(b, |x, y| *x += ck * y);
+            }
+        }
+        let bad = IntegrationError::NonFinite { t: self.t };
+        self.msc.copy_from(&self.mtmp);
+        if !exp_balanced(&mut self.small, &mut self.msc, &mut self.cache.e, &mut self.d_small) {
+            return Err(bad);
+        }
+        self.rho = super::expm::one_norm(&self.msc) / h;
+        self.msc.copy_from(&self.mtmp);
+        self.msc.neg_mut();
+        if !exp_balanced(&mut self.small, &mut self.msc, &mut self.cache.einv, &mut self.d_small) {
+            return Err(bad);
+        }
+        for &k in &self.active {
+            // [[hÃ, hB, 0, 0], [0, hÃ, I, 0], [0, 0, hÃ, 2I], [0, 0, 0, hÃ]]
+            self.mbig.fill(0.0);
+            for blk in 0..4 {
+                self.mbig.view_mut((blk * n, blk * n), (n, n)).copy_from(&self.mtmp);
+            }
+            self.mbig.view_mut((0, n), (n, n)).zip_apply(&self.terms[k], |x, y| *x = h * y);
+            for i in 0..n {
+                self.mbig[(n + i, 2 * n + i)] = 1.0;
+                self.mbig[(2 * n + i, 3 * n + i)] = 2.0;
+            }
+            if !exp_balanced(&mut self.big, &mut self.mbig, &mut self.ebig, &mut self.d_big) {
+                return Err(bad);
+            }
+            self.cache.f[k].copy_from(&self.ebig.view((0, n), (n, n)));
+            self.cache.g[k].copy_from(&self.ebig.view((0, 2 * n), (n, n)));
+            self.cache.hq[k].copy_from(&self.ebig.view((0, 3 * n), (n, n)));
+        }
+        self.cache.valid = true;
+        Ok(())
+    }
+
+    /// Whether a rebuild now keeps this integrator at most twice as dear as
+    /// the rival (cost model of [`super::LinearAuto`]: a step
+    /// `(5K+2) N²`, a rebuild `(7 + 210K) N³` — the exponentials' dense
+    /// products run ~3× faster per flop than matrix–vector products —
+    /// against the rival's `rival_per_rho · ρ · h` per step).
+    fn rebuild_affordable(&self, h: f64) -> bool {
+        let rival_rate = self.rival_per_rho * self.rho;
+        if rival_rate <= 0.0 {
+            return true;
+        }
+        let n = (self.dim + 1) as f64;
+        let k = self.active.len().max(1) as f64;
+        let step = (5.0 * k + 2.0) * n * n;
+        let rebuild = (7.0 + 210.0 * k) * n * n * n;
+        let margin = 2.0 * rival_rate * h - step;
+        margin > 0.0 && (self.since_rebuild.max(1) as f64) * margin >= rebuild
+    }
+
+    /// Weighted RMS norm of v (first dim components) with weights from y0, y1.
+    fn wnorm(&self, v: &DVector<f64>, y1: &DVector<f64>) -> f64 {
+        let mut s = 0.0;
+        for i in 0..self.dim {
+            let sc = self.tol.atol + self.tol.rtol * self.y[i].abs().max(y1[i].abs());
+            let r = v[i] / sc;
+            s += r * r;
+        }
+        (s / self.dim.max(1) as f64).sqrt()
+    }
+
+    /// One step of length h from (t, y) with the current cache into z1;
+    /// returns the error estimate. c0, c1, cm must hold c at t, t+h, t+h/2:
+    /// δc_k(t + σh) = a + bσ + dσ² through the three values.
+    fn step(&mut self) -> f64 {
+        let n = self.dim + 1;
+        for i in 0..self.dim {
+            self.z[i] = self.y[i];
+        }
+        self.z[n - 1] = 1.0;
+        self.z1.gemv(1.0, &self.cache.e, &self.z, 0.0);
+        self.p.fill(0.0);
+        // the quadratic model's miss at σ = ¼, ¾ (a kink or faster change of
+        // the coefficients inside the step) times the size of its effect
+        let mut model_err = 0.0;
+        for &k in &self.active {
+            let a = self.c0[k] - self.cache.c_ref[k];
+            let dmid = self.cm[k] - 0.5 * (self.c0[k] + self.c1[k]);
+            let b = self.c1[k] - self.c0[k] + 4.0 * dmid;
+            let d = -4.0 * dmid;
+            let model = |sg: f64| self.c0[k] + b * sg + d * sg * sg;
+            let miss = (self.cq1[k] - model(0.25)).abs().max((self.cq3[k] - model(0.75)).abs());
+            self.v.gemv(1.0, &self.cache.f[k], &self.z, 0.0);
+            self.p.axpy(a, &self.v, 1.0);
+            if miss > 0.0 {
+                model_err += miss * self.wnorm(&self.v, &self.z1);
+            }
+            self.v.gemv(1.0, &self.cache.g[k], &self.z, 0.0);
+            self.p.axpy(b, &self.v, 1.0);
+            if d != 0.0 {
+                self.v.gemv(1.0, &self.cache.hq[k], &self.z, 0.0);
+                self.p.axpy(d, &self.v, 1.0);
+            }
+        }
+        // second order ½ P E⁻¹ P z (P with the secant of δc: the curvature
+        // enters at third order)
+        self.w.gemv(1.0, &self.cache.einv, &self.p, 0.0);
+        self.z1 += &self.p;
+        self.second.fill(0.0);
+        for &k in &self.active {
+            let a = self.c0[k] - self.cache.c_ref[k];
+            let b = self.c1[k] - self.c0[k];
+            self.v.gemv(1.0, &self.cache.f[k], &self.w, 0.0);
+            self.second.axpy(0.5 * a, &self.v, 1.0);
+            self.v.gemv(1.0, &self.cache.g[k], &self.w, 0.0);
+            self.second.axpy(0.5 * b, &self.v, 1.0);
+        }
+        self.z1 += &self.second;
+        self.wnorm(&self.second, &self.z1) + model_err
+    }
+
+    fn run(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t_end: f64,
+        max_steps: u64,
+        t_first: f64,
+        dt: f64,
+        mut observe: Option<&mut dyn FnMut(f64, &[f64])>,
+    ) -> Result<(), IntegrationError> {
+        if !t_end.is_finite() || t_end < self.t {
+            return Err(IntegrationError::BadArgument(format!("t_end = {t_end} is before t = {} or not finite", self.t)));
+        }
+        self.load_terms(sys)?;
+        self.stopped_early = false;
+        // the system (its inputs) may have changed since the last call
+        self.c_t_time = f64::NAN;
+        if let Some((h, c)) = self.pending.take() {
+            if c.len() != self.terms.len() {
+                return Err(IntegrationError::BadArgument(format!(
+                    "restored cached-exponential state has {} coefficients, the system {}",
+                    c.len(),
+                    self.terms.len()
+                )));
+            }
+            self.cache.c_ref.copy_from_slice(&c);
+            self.rebuild(h)?;
+        }
+        self.y_saved.copy_from_slice(&self.y);
+        let saved = (self.t, self.h_max, self.stats, self.quiet, self.since_rebuild);
+        let restore = |me: &mut Self, e: IntegrationError| {
+            me.t = saved.0;
+            me.h_max = saved.1;
+            me.stats = saved.2;
+            me.quiet = saved.3;
+            me.since_rebuild = saved.4;
+            me.y.copy_from_slice(&me.y_saved);
+            me.c_t_time = f64::NAN;
+            Err(e)
+        };
+        let mut k_obs = if observe.is_some() { (((self.t - t_first) / dt).floor() as i64 + 1).max(0) } else { 0 };
+        let mut steps = 0u64;
+        while self.t < t_end {
+            // an end within a few ulp of t (a caller's grid rounded
+            // differently) is reached: no step of 1e-16 s
+            if t_end - self.t <= 4.0 * f64::EPSILON * self.t.abs().max(t_end.abs()) {
+                self.t = t_end;
+                break;
+            }
+            // the next time to land on
+            let mut target = t_end;
+            if let Some(obs) = observe.as_deref_mut() {
+                let tiny = 4.0 * f64::EPSILON * self.t.abs().max(1e-300);
+                let mut to = t_first + k_obs as f64 * dt;
+                // grid points up to a few ulp past t count as observed (a
+                // caller's grid rounded differently), not as a 1e-16 s step
+                let _ = &obs;
+                while to <= self.t + tiny {
+                    k_obs += 1;
+                    to = t_first + k_obs as f64 * dt;
+                }
+                if to < target && (target - to) > 1e-12 * target.abs().max(1.0) {
+                    target = to;
+                }
+            }
+            let span = target - self.t;
+            let hm = if self.h_max > 0.0 { self.h_max } else { span };
+            let m = (span / hm * (1.0 - 1e-12)).ceil().max(1.0);
+            let mut h = span / m;
+            // reuse a cache of (nearly) the same length: the difference is a
+            // few ulp of t, the time rounding every integrator has
+            let ulp = 8.0 * f64::EPSILON * self.t.abs().max(target.abs());
+            let reuse = self.cache.valid && (h - self.cache.h).abs() <= ulp + 1e-15 * h;
+            if reuse {
+                h = self.cache.h;
+            }
+            if steps >= max_steps {
+                return restore(self, IntegrationError::TooManySteps { t_reached: self.t, max_steps });
+            }
+            steps += 1;
+            let k = self.terms.len();
+            if self.c_t_time == self.t {
+                self.c0.copy_from_slice(&self.c_t);
+            } else {
+                if let Err(e) = Self::coefficients(sys, self.t, &mut self.c0) {
+                    return restore(self, e);
+                }
+                self.stats.rhs_evaluations += 1;
+            }
+            let t1 = if h == span || (m == 1.0) { target } else { self.t + h };
+            let r = Self::coefficients(sys, t1, &mut self.c1)
+                .and(Self::coefficients(sys, self.t + 0.5 * h, &mut self.cm))
+                .and(Self::coefficients(sys, self.t + 0.25 * h, &mut self.cq1))
+                .and(Self::coefficients(sys, self.t + 0.75 * h, &mut self.cq3));
+            if let Err(e) = r {
+                return restore(self, e);
+            }
+            self.stats.rhs_evaluations += 4;
+            let fresh_here = |me: &Self| me.cache.valid && me.cache.h == h && (0..k).all(|j| me.cache.c_ref[j] == me.cm[j]);
+            if !(self.cache.valid && self.cache.h == h) {
+                if self.cache.valid && !self.rebuild_affordable(h) {
+                    self.stopped_early = true;
+                    return Ok(());
+                }
+                self.cache.c_ref.copy_from_slice(&self.cm);
+                if let Err(e) = self.rebuild(h) {
+                    return restore(self, e);
+                }
+                self.rebuilds += 1;
+                self.since_rebuild = 0;
+            }
+            let err = self.step();
+            let finite = err.is_finite() && self.z1.iter().all(|x| x.is_finite());
+            if !finite || err > 1.0 {
+                self.stats.steps_rejected += 1;
+                self.quiet = 0;
+                if fresh_here(self) {
+                    // the coefficients change too much within one step
+                    self.h_max = 0.5 * h;
+                    if self.h_max < 1e-14 * self.t.abs().max(1.0) {
+                        return restore(self, IntegrationError::StepSizeTooSmall { t: self.t, h: self.h_max });
+                    }
+                } else {
+                    // the reference has drifted: rebuild about this step
+                    if !self.rebuild_affordable(h) {
+                        self.stopped_early = true;
+                        return Ok(());
+                    }
+                    self.cache.c_ref.copy_from_slice(&self.cm);
+                    if let Err(e) = self.rebuild(h) {
+                        return restore(self, e);
+                    }
+                    self.rebuilds += 1;
+                    self.since_rebuild = 0;
+                }
+                continue;
+            }
+            for i in 0..self.dim {
+                self.y[i] = self.z1[i];
+            }
+            self.t = t1;
+            self.stats.steps_accepted += 1;
+            self.since_rebuild += 1;
+            self.c_t.copy_from_slice(&self.c1);
+            self.c_t_time = t1;
+            if self.h_max <= 0.0 {
+                self.h_max = h;
+            }
+            // let the step grow again after a run of easy steps (a longer
+            // step needs a new cache, so not at every step)
+            self.quiet = if err < 0.01 { self.quiet + 1 } else { 0 };
+            if self.quiet >= 32 {
+                self.h_max *= 2.0;
+                self.quiet = 0;
+            }
+            if let Some(obs) = observe.as_deref_mut() {
+                let to = t_first + k_obs as f64 * dt;
+                if (to - self.t).abs() <= 1e-12 * self.t.abs().max(1.0) && to <= t_end * (1.0 + 1e-12) {
+                    obs(to, &self.y);
+                    k_obs += 1;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// out = exp(m) through diagonal balancing by powers of two (exact); `m` is
+/// overwritten (balanced), `d` is scratch of length m.nrows().
+fn exp_balanced(ex: &mut Expm, m: &mut DMatrix<f64>, out: &mut DMatrix<f64>, d: &mut [f64]) -> bool {
+    let n = m.nrows();
+    super::magnus::balance(m, d);
+    if !ex.exp(m, out) {
+        return false;
+    }
+    for j in 0..n {
+        for i in 0..n {
+            out[(i, j)] *= d[i] / d[j];
+        }
+    }
+    out.iter().all(|x| x.is_finite())
+}
+
+impl Integrator for CachedExp {
+    fn proposed_step(&self) -> Option<f64> {
+        (self.h_max > 0.0).then_some(self.h_max)
+    }
+    fn reset(&mut self, t0: f64, y0: &[f64]) {
+        if y0.len() != self.dim {
+            *self = CachedExp::new(y0.len(), self.tol);
+        }
+        self.t = t0;
+        self.y.copy_from_slice(y0);
+        self.h_max = 0.0;
+        self.stats = Stats::default();
+        self.cache.valid = false;
+        self.pending = None;
+        self.c_t_time = f64::NAN;
+        self.quiet = 0;
+        self.since_rebuild = 0;
+        self.stopped_early = false;
+        self.rebuilds = 0;
+    }
+    fn t(&self) -> f64 {
+        self.t
+    }
+    fn y(&self) -> &[f64] {
+        &self.y
+    }
+    fn set_tolerances(&mut self, tol: Tolerances) {
+        self.tol = tol;
+    }
+    fn stats(&self) -> Stats {
+        self.stats
+    }
+    fn advance(&mut self, sys: &mut dyn OdeSystem, t_end: f64, max_steps: u64) -> Result<(), IntegrationError> {
+        self.run(sys, t_end, max_steps, 0.0, 1.0, None)
+    }
+    fn advance_observed(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t_end: f64,
+        max_steps: u64,
+        t_first: f64,
+        dt: f64,
+        observe: &mut dyn FnMut(f64, &[f64]),
+    ) -> Result<(), IntegrationError> {
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(IntegrationError::BadArgument(format!("observation interval {dt} must be > 0")));
+        }
+        self.run(sys, t_end, max_steps, t_first, dt, Some(observe))
+    }
+    /// [t, h_max, y…, accepted, rejected, rhs, quiet, steps since the
+    /// last rebuild, cache h (0: none), K, c^r…]: the cache is rebuilt from (h, c^r) after `restore`,
+    /// bit-identically.
+    fn save(&self) -> Vec<f64> {
+        let mut v = vec![self.t, self.h_max];
+        v.extend_from_slice(&self.y);
+        v.push(self.stats.steps_accepted as f64);
+        v.push(self.stats.steps_rejected as f64);
+        v.push(self.stats.rhs_evaluations as f64);
+        v.push(self.quiet as f64);
+        v.push(self.since_rebuild as f64);
+        let (h, c): (f64, &[f64]) = match &self.pending {
+            Some((h, c)) => (*h, c),
+            None if self.cache.valid => (self.cache.h, &self.cache.c_ref),
+            None => (0.0, &[]),
+        };
+        v.push(h);
+        v.push(c.len() as f64);
+        v.extend_from_slice(c);
+        v
+    }
+    fn restore(&mut self, data: &[f64]) -> Result<(), String> {
+        let d = self.dim;
+        if data.len() < d + 9 {
+            return Err(format!("cached-exponential state has {} values, expected at least {}", data.len(), d + 9));
+        }
+        if data.iter().any(|v| !v.is_finite()) {
+            return Err("cached-exponential state holds non-finite values".into());
+        }
+        let nc = data[d + 8];
+        if !(0.0..=64.0).contains(&nc) || nc.fract() != 0.0 || data.len() != d + 9 + nc as usize {
+            return Err(format!("cached-exponential state: bad coefficient count {nc} for {} values", data.len()));
+        }
+        let quiet = data[d + 5];
+        if !(0.0..=64.0).contains(&quiet) || quiet.fract() != 0.0 {
+            return Err(format!("cached-exponential state: bad step counter {quiet}"));
+        }
+        let since = data[d + 6];
+        if !(0.0..9.0e15).contains(&since) || since.fract() != 0.0 {
+            return Err(format!("cached-exponential state: bad step counter {since}"));
+        }
+        let h = data[d + 7];
+        if !(h >= 0.0) || (h > 0.0) != (nc > 0.0) {
+            return Err(format!("cached-exponential state: cache length {h} with {nc} coefficients"));
+        }
+        self.t = data[0];
+        self.h_max = data[1].max(0.0);
+        self.y.copy_from_slice(&data[2..2 + d]);
+        let s = &data[2 + d..];
+        self.stats = Stats { steps_accepted: s[0] as u64, steps_rejected: s[1] as u64, rhs_evaluations: s[2] as u64, ..Stats::default() };
+        self.cache.valid = false;
+        self.c_t_time = f64::NAN;
+        self.quiet = quiet as u32;
+        self.since_rebuild = since as u64;
+        self.stopped_early = false;
+        self.pending = (h > 0.0).then(|| (h, data[d + 9..].to_vec()));
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::integrators::Dop853;
+
+    /// Two coupled oscillators spun like the plate: y = [x1, x2, v1, v2],
+    /// Ã(t) = B0 + ω B1 + ω² B2 + ω̇ B3 with ω(t) = ω_s (t − sin(κt)/κ),
+    /// stiff (ω2 = 40 ω1), forced through the ω̇ and ω² columns.
+    struct Spun {
+        b: Vec<DMatrix<f64>>,
+        omega_s: f64,
+        kappa: f64,
+        /// the hub of the FMU's input model (ω₀ + ω̇ (t − t₀), ω̇) when set
+        ramp: Option<(f64, f64, f64)>,
+    }
+
+    impl Spun {
+        fn new(omega_s: f64, kappa: f64) -> Spun {
+            let (w1, w2) = (30.0f64, 1200.0f64);
+            let mut b: Vec<DMatrix<f64>> = (0..4).map(|_| DMatrix::zeros(5, 5)).collect();
+            b[0][(0, 2)] = 1.0;
+            b[0][(1, 3)] = 1.0;
+            b[0][(2, 0)] = -w1 * w1;
+            b[0][(3, 1)] = -w2 * w2;
+            b[0][(2, 1)] = 50.0;
+            b[0][(3, 0)] = 50.0;
+            b[1][(2, 3)] = -2.0;
+            b[1][(3, 2)] = 2.0;
+            b[2][(2, 0)] = 1.0;
+            b[2][(3, 1)] = 0.5;
+            b[2][(2, 4)] = -0.01;
+            b[3][(2, 4)] = -0.02;
+            b[3][(3, 4)] = -0.05;
+            b[3][(2, 1)] = 0.3;
+            Spun { b, omega_s, kappa, ramp: None }
+        }
+        fn hub(&self, t: f64) -> (f64, f64) {
+            if let Some((t0, w0, wd)) = self.ramp {
+                return (w0 + wd * (t - t0), wd);
+            }
+            let k = self.kappa;
+            (self.omega_s * (t - (k * t).sin() / k), self.omega_s * (1.0 - (k * t).cos()))
+        }
+    }
+
+    impl OdeSystem for Spun {
+        fn dim(&self) -> usize {
+            4
+        }
+        fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
+            let mut c = [0.0; 4];
+            self.linear_coefficients(t, &mut c);
+            for i in 0..4 {
+                let mut acc = 0.0;
+                for (k, b) in self.b.iter().enumerate() {
+                    let mut r = b[(i, 4)];
+                    for j in 0..4 {
+                        r += b[(i, j)] * y[j];
+                    }
+                    acc += c[k] * r;
+                }
+                dydt[i] = acc;
+            }
+        }
+        fn linear_terms(&self) -> usize {
+            4
+        }
+        fn linear_term(&self, k: usize, m: &mut DMatrix<f64>) {
+            m.copy_from(&self.b[k]);
+        }
+        fn linear_coefficients(&mut self, t: f64, c: &mut [f64]) {
+            let (w, wd) = self.hub(t);
+            c.copy_from_slice(&[1.0, w, w * w, wd]);
+        }
+    }
+
+    fn tol(rtol: f64) -> Tolerances {
+        Tolerances { rtol, atol: rtol * 1e-3 }
+    }
+
+    fn max_rel(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+        let scale = b.iter().flat_map(|r| r[..2].iter()).fold(0.0f64, |m, x| m.max(x.abs()));
+        a.iter().zip(b).flat_map(|(x, y)| (0..2).map(move |i| (x[i] - y[i]).abs())).fold(0.0, f64::max) / scale
+    }
+
+    /// Observed trajectory at 1 ms over [0, t_end].
+    fn observed(integ: &mut dyn Integrator, sys: &mut Spun, t_end: f64) -> Vec<Vec<f64>> {
+        integ.reset(0.0, &[1e-3, 0.0, 0.0, 2e-3]);
+        let mut rows = Vec::new();
+        integ.advance_observed(sys, t_end, 10_000_000, 0.0, 1e-3, &mut |_t, y| rows.push(y.to_vec())).unwrap();
+        rows
+    }
+
+    /// Against DOP853 at rtol 1e-12 along a spin-up that changes the stiffness
+    /// by ~30 % of ω1²: the error falls with the tolerance and stays within
+    /// 100 × rtol; the steps land on the 1 ms observation grid.
+    #[test]
+    fn converges_on_a_spun_oscillator() {
+        let mut sys = Spun::new(4.0, 3.0);
+        let reference = observed(&mut Dop853::new(4, tol(1e-12)), &mut sys, 1.0);
+        assert_eq!(reference.len(), 1000);
+        let mut last = f64::INFINITY;
+        for rtol in [1e-4, 1e-6, 1e-8] {
+            let mut ce = CachedExp::new(4, tol(rtol));
+            let rows = observed(&mut ce, &mut sys, 1.0);
+            assert_eq!(rows.len(), 1000);
+            let err = max_rel(&rows, &reference);
+            println!("rtol {rtol:e}: error {err:.2e}, {} steps ({} rejected), {} rebuilds", ce.stats.steps_accepted, ce.stats.steps_rejected, ce.rebuilds);
+            assert!(err < 100.0 * rtol, "rtol {rtol:e}: error {err:e}");
+            assert!(err < last, "error did not fall: {err:e} after {last:e}");
+            assert!(ce.stats.steps_accepted >= 1000);
+            last = err;
+        }
+    }
+
+    /// Constant coefficients: one cache, and the flow is exact over many
+    /// periods (x'' = −ω1² x − 50 y ... against the eigen-solution by DOP853 at 1e-13).
+    #[test]
+    fn constant_coefficients_need_one_exponential() {
+        let mut sys = Spun::new(0.0, 1.0);
+        let mut ce = CachedExp::new(4, tol(1e-6));
+        ce.reset(0.0, &[1e-3, 0.0, 0.0, 2e-3]);
+        for k in 1..=2000 {
+            ce.advance(&mut sys, k as f64 * 1e-3, 1000).unwrap();
+        }
+        let mut d = Dop853::new(4, tol(1e-13));
+        d.reset(0.0, &[1e-3, 0.0, 0.0, 2e-3]);
+        d.advance(&mut sys, 2.0, 10_000_000).unwrap();
+        let err = (0..2).map(|i| (ce.y()[i] - d.y()[i]).abs()).fold(0.0, f64::max) / 2e-3;
+        println!("constant: error {err:.2e} after 2000 doSteps, {} rebuilds", ce.rebuilds);
+        assert_eq!(ce.rebuilds, 1);
+        assert_eq!(ce.stats.steps_accepted, 2000);
+        assert!(err < 1e-9, "{err:e}");
+    }
+
+    /// The FMU's input model: ω linear and ω̇ constant in each 1 ms call,
+    /// ω̇ changing between calls. The cache is reused across calls (rebuilt
+    /// only when the reference drifts), and the result matches DOP853 run
+    /// through the same calls.
+    #[test]
+    fn communication_steps_reuse_the_cache() {
+        let mut a = Spun::new(4.0, 3.0);
+        let mut b = Spun::new(4.0, 3.0);
+        let mut ce = CachedExp::new(4, tol(1e-8));
+        let mut d = Dop853::new(4, tol(1e-12));
+        ce.reset(0.0, &[1e-3, 0.0, 0.0, 2e-3]);
+        d.reset(0.0, &[1e-3, 0.0, 0.0, 2e-3]);
+        let mut worst = 0.0f64;
+        for k in 0..1000 {
+            let t0 = k as f64 * 1e-3;
+            let (w, wd) = Spun::new(4.0, 3.0).hub(t0);
+            a.ramp = Some((t0, w, wd));
+            b.ramp = Some((t0, w, wd));
+            ce.advance(&mut a, t0 + 1e-3, 1000).unwrap();
+            d.advance(&mut b, t0 + 1e-3, 1_000_000).unwrap();
+            worst = worst.max((0..2).map(|i| (ce.y()[i] - d.y()[i]).abs()).fold(0.0, f64::max));
+        }
+        println!("doSteps: error {:.2e}, {} steps, {} rebuilds", worst / 2e-3, ce.stats.steps_accepted, ce.rebuilds);
+        assert!(worst / 2e-3 < 1e-6, "{}", worst / 2e-3);
+        assert!(ce.stats.steps_accepted >= 1000);
+        // ω² moves the stiffness by 7 % here; still most calls reuse a cache
+        assert!(ce.rebuilds < 250, "{} rebuilds in 1000 calls", ce.rebuilds);
+    }
+
+    /// save → restore continues bit for bit (the cache is rebuilt from the
+    /// saved (h, c^r)); corrupted states are refused.
+    #[test]
+    fn save_restore_continues_bit_identically() {
+        let mut sys = Spun::new(4.0, 3.0);
+        let mut x = CachedExp::new(4, tol(1e-7));
+        x.reset(0.0, &[1e-3, 0.0, 0.0, 2e-3]);
+        for k in 1..=300 {
+            x.advance(&mut sys, k as f64 * 1e-3, 1000).unwrap();
+        }
+        let saved = x.save();
+        let mut y = CachedExp::new(4, tol(1e-7));
+        y.restore(&saved).unwrap();
+        for k in 301..=600 {
+            x.advance(&mut sys, k as f64 * 1e-3, 1000).unwrap();
+            y.advance(&mut sys, k as f64 * 1e-3, 1000).unwrap();
+            assert_eq!(x.y().iter().map(|v| v.to_bits()).collect::<Vec<_>>(), y.y().iter().map(|v| v.to_bits()).collect::<Vec<_>>(), "call {k}");
+        }
+        let mut z = CachedExp::new(4, tol(1e-7));
+        assert!(z.restore(&saved[..saved.len() - 1]).is_err());
+        let mut bad = saved.clone();
+        bad[4 + 8] = 1e6;
+        assert!(z.restore(&bad).is_err());
+        bad = saved.clone();
+        bad[3] = f64::NAN;
+        assert!(z.restore(&bad).is_err());
+    }
+
+    /// A system without the linear-terms form is refused, state unchanged.
+    #[test]
+    fn refuses_a_general_system() {
+        struct Plain;
+        impl OdeSystem for Plain {
+            fn dim(&self) -> usize {
+                1
+            }
+            fn rhs(&mut self, _t: f64, y: &[f64], d: &mut [f64]) {
+                d[0] = -y[0] * y[0];
+            }
+        }
+        let mut ce = CachedExp::new(1, tol(1e-6));
+        ce.reset(0.0, &[1.0]);
+        assert!(matches!(ce.advance(&mut Plain, 1.0, 100), Err(IntegrationError::BadArgument(_))));
+        assert_eq!((ce.t(), ce.y()[0]), (0.0, 1.0));
+    }
+}
