@@ -291,7 +291,7 @@
       <String start="fixed"/>
     </ScalarVariable>
     <ScalarVariable name="structure.method" valueReference="63" description="integration method in use" causality="local" variability="constant" initial="exact">
-      <String start="dop853"/>
+      <String start="cexp+dop853"/>
     </ScalarVariable>
     <ScalarVariable name="structure.rotary_inertia" valueReference="70" description="rotary inertia of the thickness fibres included" causality="local" variability="constant" initial="exact">
       <Boolean start="false"/>

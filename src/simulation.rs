@@ -2,11 +2,14 @@
 //! FMU both drive. Knows nothing of FMI or files.
 
 use crate::config::{Level, Method};
-use crate::integrators::{CachedExp, Dop853, Dopri5, IntegrationError, Integrator, Magnus4, Radau5, Stats, Tolerances};
+use crate::integrators::{CachedExp, Dop853, LinearAuto, Dopri5, IntegrationError, Integrator, Magnus4, Radau5, Stats, Tolerances};
 use crate::model::{OutputGroups, Outputs, Plate, PlateSystem, Scratch};
 
 /// Integrator chosen for a configuration (`solver.method`).
 pub fn make_integrator(method: Method, level: Level, dim: usize, tol: Tolerances) -> Box<dyn Integrator + Send> {
+    if method == Method::Auto && matches!(level, Level::Linear | Level::Stiffened) {
+        return Box::new(LinearAuto::new(dim, tol));
+    }
     match resolve_method(method, level, tol) {
         Method::Dopri5 => Box::new(Dopri5::new(dim, tol)),
         Method::Magnus => Box::new(Magnus4::new(dim, tol)),
@@ -18,11 +21,23 @@ pub fn make_integrator(method: Method, level: Level, dim: usize, tol: Tolerances
 
 /// What `auto` means. It depends on the structure only (never on the
 /// tunable tolerances), so that an FMU state saved after a tolerance change
-/// restores into the same integrator.
-pub fn resolve_method(method: Method, _level: Level, _tol: Tolerances) -> Method {
+/// restores into the same integrator: at the linear levels the switching
+/// [`LinearAuto`] (cached exponential, DOP853 while the hub changes fast;
+/// reported as [`Method::Auto`]), DOP853 elsewhere.
+pub fn resolve_method(method: Method, level: Level, _tol: Tolerances) -> Method {
     match method {
+        Method::Auto if matches!(level, Level::Linear | Level::Stiffened) => Method::Auto,
         Method::Auto => Method::Dop853,
         m => m,
+    }
+}
+
+/// Name of the integrator in use (`cexp+dop853` for `auto` at the linear
+/// levels).
+pub fn method_label(method: Method, level: Level) -> &'static str {
+    match resolve_method(method, level, Tolerances { rtol: 1e-8, atol: 1e-12 }) {
+        Method::Auto => "cexp+dop853",
+        m => m.name(),
     }
 }
 

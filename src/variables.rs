@@ -367,12 +367,8 @@ pub fn model_info(cfg: &Config, labels: &[String]) -> ModelInfo {
     v.push(str_const("structure.level", vr::LEVEL, c.level.name(), "model level"));
     v.push(str_const("structure.boundary", vr::BOUNDARY, c.boundary.name(), "transverse boundary case"));
     v.push(str_const("structure.inplane", vr::INPLANE, c.inplane().name(), "in-plane boundary condition"));
-    let method = crate::simulation::resolve_method(
-        c.solver.method,
-        c.level,
-        crate::integrators::Tolerances { rtol: c.solver.rtol, atol: c.solver.atol },
-    );
-    v.push(str_const("structure.method", vr::METHOD, &format!("{method:?}").to_lowercase(), "integration method in use"));
+    let method = crate::simulation::method_label(c.solver.method, c.level);
+    v.push(str_const("structure.method", vr::METHOD, method, "integration method in use"));
     v.push(Variable {
         name: "structure.rotary_inertia".into(),
         vr: vr::ROTARY_INERTIA,

@@ -147,6 +147,8 @@ fn plate_step_loop_does_not_allocate() {
         r#"{"level":"linear","solver":{"method":"dopri5"}}"#,
         r#"{"level":"stiffened","solver":{"method":"dop853"}}"#,
         r#"{"level":"stiffened","solver":{"method":"magnus"}}"#,
+        r#"{"level":"stiffened","solver":{"method":"cexp"}}"#,
+        r#"{"level":"linear","solver":{"method":"cexp"}}"#,
         r#"{"level":"nonlinear","modes":{"transverse":[2,2]},"solver":{"method":"dop853"}}"#,
         r#"{"level":"full","modes":{"transverse":[1,1],"inplane":[2,2]},"solver":{"method":"dop853"}}"#,
         r#"{"level":"full","modes":{"transverse":[1,1],"inplane":[2,2]},"solver":{"method":"radau5"}}"#,

@@ -348,7 +348,7 @@ fn simulate(cfg: &Config, scene: &Scene, out_path: &str, outputs: &str) -> Resul
         st.steps_rejected,
         st.rhs_evaluations,
         n_points,
-        rotating_plate::simulation::resolve_method(cfg.solver.method, cfg.level, rotating_plate::integrators::Tolerances { rtol: cfg.solver.rtol, atol: cfg.solver.atol }).name()
+        rotating_plate::simulation::method_label(cfg.solver.method, cfg.level)
     );
     Ok(())
 }

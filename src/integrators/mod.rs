@@ -14,6 +14,7 @@ mod radau5;
 pub mod expm;
 mod magnus;
 mod cexp;
+mod linear_auto;
 mod rk_common;
 #[cfg(test)]
 mod test_systems;
@@ -23,6 +24,7 @@ pub use dopri5::Dopri5;
 pub use radau5::Radau5;
 pub use magnus::Magnus4;
 pub use cexp::CachedExp;
+pub use linear_auto::LinearAuto;
 
 /// A first-order system `y' = f(t, y)` of fixed dimension.
 ///

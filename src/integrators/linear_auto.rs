@@ -1,0 +1,537 @@
+//! `auto` at the linear levels: the cached exponential ([`CachedExp`]) while
+//! it is cheaper than an explicit method, DOP853 ([`Dop853`]) otherwise,
+//! switching at run time by a deterministic operation-count model (so a
+//! run, and an FMU state restored into it, repeats bit for bit).
+//!
+//! Why: [`CachedExp`] costs `(5K+2) N²` flops a step (N = dim + 1, K the
+//! number of time-varying terms) and `(20 + 640 K) N³` per cache rebuild;
+//! it wins by far when the hub changes slowly against the step (the paper's
+//! spin-up: one step per 1 ms doStep, one rebuild per many steps), and loses
+//! when the coefficients move fast (a spin-up to twice the first natural
+//! frequency in a few periods rebuilds every few steps). DOP853 on these
+//! oscillatory systems is held by its stability limit, about
+//! `ρ h ≤ 4.4` (ρ the fastest rate, measured on the paper scene), i.e.
+//! `ρ/4.4 · 12 N²` flops per second.
+//!
+//! Policy: start with the cached exponential, telling it DOP853's cost
+//! rate; when a cache rebuild would make it more than twice as dear as
+//! DOP853 (amortised over the steps since its last rebuild) it stops early
+//! and DOP853 takes the state over for the rest of the call. The
+//! exponential is tried again as soon as every coefficient changes at most a
+//! quarter as fast as when it gave up (e.g. the end of a spin-up), or at the
+//! latest after a stretch of simulated time that starts at four times the
+//! stretch it lasted and grows fourfold at every failed retry.
+//! Long observed calls are cut every 32 observation points so a retry can
+//! happen inside them.
+//!
+//! On an error the state (t, y) is what it was before the call; if the call
+//! had switched integrators, the step-size history is not (the exponential
+//! restarts from (t, y)).
+
+use super::cexp::CachedExp;
+use super::dop853::Dop853;
+use super::{IntegrationError, Integrator, OdeSystem, Stats, Tolerances};
+
+pub struct LinearAuto {
+    dim: usize,
+    cexp: CachedExp,
+    dop: Dop853,
+    /// True while DOP853 integrates.
+    on_dop: bool,
+    /// Since the current integrator took over: start time, its step and
+    /// rebuild counters then.
+    since_t: f64,
+    since_steps: u64,
+    since_rebuilds: u64,
+    /// Simulated time after which DOP853 hands back to the exponential.
+    retry_after: f64,
+    /// Length of the next DOP853 stretch (s).
+    retry_span: f64,
+    /// Counters of the integrators no longer active, kept for `stats`.
+    base: Stats,
+    /// Switches so far (either way).
+    pub switches: u64,
+    ybuf: Vec<f64>,
+    y0: Vec<f64>,
+    /// |dc_k/dt| when the exponential gave up, and scratch.
+    rate_fail: Vec<f64>,
+    ca: Vec<f64>,
+    cb: Vec<f64>,
+}
+
+impl LinearAuto {
+    pub fn new(dim: usize, tol: Tolerances) -> Self {
+        LinearAuto {
+            dim,
+            cexp: CachedExp::new(dim, tol),
+            dop: Dop853::new(dim, tol),
+            on_dop: false,
+            since_t: 0.0,
+            since_steps: 0,
+            since_rebuilds: 0,
+            retry_after: f64::INFINITY,
+            retry_span: 0.0,
+            base: Stats::default(),
+            switches: 0,
+            ybuf: vec![0.0; dim],
+            y0: vec![0.0; dim],
+            rate_fail: Vec::new(),
+            ca: Vec::new(),
+            cb: Vec::new(),
+        }
+    }
+
+    /// |c_k(t1) − c_k(t0)| / (t1 − t0) into `cb` (and into `rate_fail`
+    /// when `into_fail`). No allocation after the first call.
+    fn rates(&mut self, sys: &mut dyn OdeSystem, t0: f64, t1: f64, into_fail: bool) {
+        let k = sys.linear_terms();
+        if self.ca.len() != k {
+            self.ca = vec![0.0; k];
+            self.cb = vec![0.0; k];
+        }
+        if self.rate_fail.len() != k {
+            self.rate_fail = vec![0.0; k];
+        }
+        sys.linear_coefficients(t0, &mut self.ca);
+        sys.linear_coefficients(t1, &mut self.cb);
+        let dt = t1 - t0;
+        for j in 0..k {
+            self.cb[j] = (self.cb[j] - self.ca[j]).abs() / dt;
+        }
+        if into_fail {
+            self.rate_fail.copy_from_slice(&self.cb);
+        }
+    }
+
+    /// Which integrator is active ("cexp" or "dop853").
+    pub fn active(&self) -> &'static str {
+        if self.on_dop {
+            "dop853"
+        } else {
+            "cexp"
+        }
+    }
+
+    fn current(&mut self) -> &mut dyn Integrator {
+        if self.on_dop {
+            &mut self.dop
+        } else {
+            &mut self.cexp
+        }
+    }
+
+    fn add_stats(base: &mut Stats, s: Stats) {
+        base.steps_accepted += s.steps_accepted;
+        base.steps_rejected += s.steps_rejected;
+        base.rhs_evaluations += s.rhs_evaluations;
+        base.jacobian_evaluations += s.jacobian_evaluations;
+        base.lu_decompositions += s.lu_decompositions;
+    }
+
+    /// Hand (t, y) to the other integrator.
+    fn switch(&mut self) {
+        let t = self.current().t();
+        let mut y = std::mem::take(&mut self.ybuf);
+        y.clear();
+        y.extend_from_slice(self.current().y());
+        let st = self.current().stats();
+        Self::add_stats(&mut self.base, st);
+        self.on_dop = !self.on_dop;
+        self.switches += 1;
+        if self.on_dop {
+            // the exponential lasted t − since_t: retry after 4× that, doubling
+            let lasted = (t - self.since_t).max(0.0);
+            self.retry_span = if self.retry_span > 0.0 { 4.0 * self.retry_span } else { 4.0 * lasted };
+            self.retry_after = t + self.retry_span.max(1e-6 * t.abs().max(1.0));
+            self.dop.reset(t, &y);
+        } else {
+            self.retry_after = f64::INFINITY;
+            self.cexp.reset(t, &y);
+        }
+        self.ybuf = y;
+        self.since_t = t;
+        self.since_steps = 0;
+        self.since_rebuilds = 0;
+    }
+
+    /// DOP853's cost rate per unit of ρ (flops per simulated second per
+    /// 1/s) on these systems: stability-limited at ρh ≈ 4.4, 12 evaluations
+    /// of ~N² flops a step.
+    fn dop_per_rho(&self) -> f64 {
+        let n = (self.dim + 1) as f64;
+        12.0 * n * n / 4.4
+    }
+
+    /// Advance the active integrator to `to` (observing when asked), handing
+    /// over to DOP853 if the exponential stops early. `first`: the first
+    /// observation time not yet observed.
+    fn leg(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        to: f64,
+        max_steps: u64,
+        obs: Option<(f64, f64, &mut dyn FnMut(f64, &[f64]))>,
+    ) -> Result<(), IntegrationError> {
+        let t_start = self.t();
+        let mut y0 = std::mem::take(&mut self.y0);
+        y0.clear();
+        y0.extend_from_slice(self.y());
+        self.y0 = y0;
+        let mut obs = obs;
+        let before = self.stats();
+        let run = |me: &mut Self, sys: &mut dyn OdeSystem, max: u64, obs: &mut Option<(f64, f64, &mut dyn FnMut(f64, &[f64]))>| {
+            let integ: &mut dyn Integrator = if me.on_dop { &mut me.dop } else { &mut me.cexp };
+            match obs {
+                Some((first, dt, f)) => integ.advance_observed(sys, to, max, *first, *dt, &mut **f),
+                None => integ.advance(sys, to, max),
+            }
+        };
+        if !self.on_dop {
+            self.cexp.rival_per_rho = self.dop_per_rho();
+        }
+        run(self, sys, max_steps, &mut obs)?;
+        let mut t_dop = t_start;
+        if !self.on_dop && self.cexp.stopped_early && self.cexp.t() < to {
+            let ts = self.cexp.t();
+            let back = if ts > t_start { t_start } else { ts - self.cexp.proposed_step().unwrap_or(to - ts) };
+            self.rates(sys, back, ts, true);
+            t_dop = ts;
+            self.switch();
+            let used = {
+                let s = self.stats();
+                s.steps_accepted + s.steps_rejected - before.steps_accepted - before.steps_rejected
+            };
+            if let Some((first, dt, _)) = obs.as_mut() {
+                // next observation after t (the exponential observes where it lands)
+                let t = self.t();
+                let k = ((t - *first) / *dt).round();
+                let kk = if k >= 0.0 && (*first + k * *dt - t).abs() <= 1e-9 * *dt { k + 1.0 } else { (((t - *first) / *dt).floor() + 1.0).max(0.0) };
+                *first += kk * *dt;
+            }
+            if let Err(e) = run(self, sys, max_steps.saturating_sub(used).max(1), &mut obs) {
+                // back to the state before the call, with the exponential
+                self.on_dop = false;
+                self.cexp.reset(t_start, &self.y0);
+                self.mark_since();
+                return Err(e);
+            }
+        }
+        if self.on_dop {
+            let t = self.t();
+            let mut calm = false;
+            if t > t_dop && !self.rate_fail.is_empty() {
+                self.rates(sys, t_dop, t, false);
+                calm = self.cb.iter().zip(&self.rate_fail).all(|(now, fail)| *now <= 0.25 * fail);
+            }
+            if calm || t >= self.retry_after {
+                self.switch();
+            }
+        }
+        Ok(())
+    }
+
+    fn mark_since(&mut self) {
+        let st = self.cexp.stats();
+        self.since_steps = st.steps_accepted + st.steps_rejected;
+        self.since_rebuilds = self.cexp.rebuilds;
+    }
+}
+
+impl Integrator for LinearAuto {
+    fn proposed_step(&self) -> Option<f64> {
+        if self.on_dop {
+            self.dop.proposed_step()
+        } else {
+            self.cexp.proposed_step()
+        }
+    }
+    fn reset(&mut self, t0: f64, y0: &[f64]) {
+        if y0.len() != self.dim {
+            self.dim = y0.len();
+            self.ybuf = vec![0.0; self.dim];
+            self.y0 = vec![0.0; self.dim];
+        }
+        self.cexp.reset(t0, y0);
+        self.dop.reset(t0, y0);
+        self.on_dop = false;
+        self.since_t = t0;
+        self.retry_after = f64::INFINITY;
+        self.retry_span = 0.0;
+        self.base = Stats::default();
+        self.switches = 0;
+        self.mark_since();
+    }
+    fn t(&self) -> f64 {
+        if self.on_dop {
+            self.dop.t()
+        } else {
+            self.cexp.t()
+        }
+    }
+    fn y(&self) -> &[f64] {
+        if self.on_dop {
+            self.dop.y()
+        } else {
+            self.cexp.y()
+        }
+    }
+    fn set_tolerances(&mut self, tol: Tolerances) {
+        self.cexp.set_tolerances(tol);
+        self.dop.set_tolerances(tol);
+    }
+    fn stats(&self) -> Stats {
+        let mut s = self.base;
+        Self::add_stats(&mut s, if self.on_dop { self.dop.stats() } else { self.cexp.stats() });
+        s
+    }
+    fn advance(&mut self, sys: &mut dyn OdeSystem, t_end: f64, max_steps: u64) -> Result<(), IntegrationError> {
+        self.leg(sys, t_end, max_steps, None)
+    }
+    fn advance_observed(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t_end: f64,
+        max_steps: u64,
+        t_first: f64,
+        dt: f64,
+        observe: &mut dyn FnMut(f64, &[f64]),
+    ) -> Result<(), IntegrationError> {
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(IntegrationError::BadArgument(format!("observation interval {dt} must be > 0")));
+        }
+        // cut every SLICE observation points (the grid continues from the
+        // first point not yet observed) so that a retry can happen inside
+        const SLICE: f64 = 32.0;
+        // first grid index past t (points within a few ulp of t count as
+        // observed, as in the integrators)
+        let tiny = 4.0 * f64::EPSILON * self.t().abs().max(1e-300);
+        let mut k0 = (((self.t() - t_first) / dt).floor() + 1.0).max(0.0);
+        while k0 > 0.0 && t_first + (k0 - 1.0) * dt > self.t() + tiny {
+            k0 -= 1.0;
+        }
+        while t_first + k0 * dt <= self.t() + tiny {
+            k0 += 1.0;
+        }
+        let mut used = 0u64;
+        while self.t() < t_end {
+            let first = t_first + k0 * dt;
+            let t_slice = t_first + (k0 + SLICE - 1.0) * dt;
+            let to = if t_slice < t_end * (1.0 - 1e-12) { t_slice } else { t_end };
+            let before = self.stats();
+            self.leg(sys, to, max_steps.saturating_sub(used).max(1), Some((first, dt, &mut *observe)))?;
+            let after = self.stats();
+            used += after.steps_accepted + after.steps_rejected - before.steps_accepted - before.steps_rejected;
+            if used >= max_steps && self.t() < t_end {
+                return Err(IntegrationError::TooManySteps { t_reached: self.t(), max_steps });
+            }
+            k0 += SLICE;
+        }
+        Ok(())
+    }
+    fn interpolate(&self, t: f64, out: &mut [f64]) -> bool {
+        self.on_dop && self.dop.interpolate(t, out)
+    }
+    /// [on_dop, since_t, since_steps, since_rebuilds, retry_after (−1: ∞),
+    /// retry_span, switches, base stats ×5, cexp rebuilds, K, rate_fail ×K,
+    /// n, active's state…]
+    fn save(&self) -> Vec<f64> {
+        let b = self.base;
+        let mut v = vec![
+            self.on_dop as u8 as f64,
+            self.since_t,
+            self.since_steps as f64,
+            self.since_rebuilds as f64,
+            if self.retry_after.is_finite() { self.retry_after } else { -1.0 },
+            self.retry_span,
+            self.switches as f64,
+            b.steps_accepted as f64,
+            b.steps_rejected as f64,
+            b.rhs_evaluations as f64,
+            b.jacobian_evaluations as f64,
+            b.lu_decompositions as f64,
+            self.cexp.rebuilds as f64,
+            self.rate_fail.len() as f64,
+        ];
+        v.extend_from_slice(&self.rate_fail);
+        let inner = if self.on_dop { self.dop.save() } else { self.cexp.save() };
+        v.push(inner.len() as f64);
+        v.extend(inner);
+        v
+    }
+    fn restore(&mut self, d: &[f64]) -> Result<(), String> {
+        const H0: usize = 14;
+        if d.len() < H0 || d.iter().any(|x| !x.is_finite()) {
+            return Err(format!("auto-integrator state: {} values (at least {H0}, all finite)", d.len()));
+        }
+        let count = |x: f64, what: &str| -> Result<u64, String> {
+            if x >= 0.0 && x.fract() == 0.0 && x < 9.0e15 {
+                Ok(x as u64)
+            } else {
+                Err(format!("auto-integrator state: bad {what} {x}"))
+            }
+        };
+        let on_dop = match d[0] {
+            0.0 => false,
+            1.0 => true,
+            x => return Err(format!("auto-integrator state: bad mode {x}")),
+        };
+        let nk = count(d[13], "coefficient count")? as usize;
+        if nk > 64 || d.len() < H0 + nk + 1 {
+            return Err(format!("auto-integrator state: {} values for {nk} coefficients", d.len()));
+        }
+        let rate_fail = &d[H0..H0 + nk];
+        let hdr = H0 + nk + 1;
+        let inner_len = count(d[hdr - 1], "length")? as usize;
+        if d.len() != hdr + inner_len {
+            return Err(format!("auto-integrator state: {} values, expected {}", d.len(), hdr + inner_len));
+        }
+        let inner = &d[hdr..];
+        if on_dop {
+            self.dop.restore(inner)?;
+        } else {
+            self.cexp.restore(inner)?;
+        }
+        self.on_dop = on_dop;
+        self.since_t = d[1];
+        self.since_steps = count(d[2], "step count")?;
+        self.since_rebuilds = count(d[3], "rebuild count")?;
+        self.retry_after = if d[4] < 0.0 { f64::INFINITY } else { d[4] };
+        self.retry_span = d[5].max(0.0);
+        self.switches = count(d[6], "switch count")?;
+        self.base = Stats {
+            steps_accepted: count(d[7], "step count")?,
+            steps_rejected: count(d[8], "step count")?,
+            rhs_evaluations: count(d[9], "rhs count")?,
+            jacobian_evaluations: count(d[10], "Jacobian count")?,
+            lu_decompositions: count(d[11], "LU count")?,
+        };
+        self.cexp.rebuilds = count(d[12], "rebuild count")?;
+        self.rate_fail = rate_fail.to_vec();
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::DMatrix;
+
+    /// x'' + (w² + ω² s) x = −ω̇ f (two modes, coupled), ω(t) = Ω t²/(2T)
+    /// for t < T then Ω: a spin-up whose speed decides who should integrate.
+    struct Spin {
+        b: Vec<DMatrix<f64>>,
+        omega: f64,
+        t_ramp: f64,
+    }
+    impl Spin {
+        fn new(omega: f64, t_ramp: f64) -> Spin {
+            let mut b: Vec<DMatrix<f64>> = (0..4).map(|_| DMatrix::zeros(5, 5)).collect();
+            b[0][(0, 2)] = 1.0;
+            b[0][(1, 3)] = 1.0;
+            b[0][(2, 0)] = -400.0;
+            b[0][(3, 1)] = -4.0e6;
+            b[0][(2, 1)] = 30.0;
+            b[0][(3, 0)] = 30.0;
+            b[2][(2, 0)] = -1.0;
+            b[2][(3, 1)] = -0.2;
+            b[3][(2, 4)] = -0.01;
+            b[3][(3, 4)] = -0.002;
+            Spin { b, omega, t_ramp }
+        }
+        fn hub(&self, t: f64) -> (f64, f64) {
+            if t < self.t_ramp {
+                (self.omega * t * t / (2.0 * self.t_ramp), self.omega * t / self.t_ramp)
+            } else {
+                (self.omega * (t - 0.5 * self.t_ramp), self.omega)
+            }
+        }
+    }
+    impl OdeSystem for Spin {
+        fn dim(&self) -> usize {
+            4
+        }
+        fn rhs(&mut self, t: f64, y: &[f64], dydt: &mut [f64]) {
+            let mut c = [0.0; 4];
+            self.linear_coefficients(t, &mut c);
+            for i in 0..4 {
+                dydt[i] = (0..4).map(|k| c[k] * (self.b[k][(i, 4)] + (0..4).map(|j| self.b[k][(i, j)] * y[j]).sum::<f64>())).sum();
+            }
+        }
+        fn linear_terms(&self) -> usize {
+            4
+        }
+        fn linear_term(&self, k: usize, m: &mut DMatrix<f64>) {
+            m.copy_from(&self.b[k]);
+        }
+        fn linear_coefficients(&mut self, t: f64, c: &mut [f64]) {
+            let (w, wd) = self.hub(t);
+            c.copy_from_slice(&[1.0, w, w * w, wd]);
+        }
+    }
+
+    const TOL: Tolerances = Tolerances { rtol: 1e-8, atol: 1e-12 };
+    const Y0: [f64; 4] = [1e-3, 0.0, 0.0, 0.0];
+
+    fn run(integ: &mut dyn Integrator, sys: &mut Spin, t_end: f64) -> Vec<f64> {
+        integ.reset(0.0, &Y0);
+        let mut w = Vec::new();
+        integ.advance_observed(sys, t_end, 100_000_000, 1e-3, 1e-3, &mut |_t, y| w.push(y[0])).unwrap();
+        w
+    }
+
+    fn rel_err(a: &[f64], b: &[f64]) -> f64 {
+        assert_eq!(a.len(), b.len());
+        let s = b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max) / s
+    }
+
+    /// A slow spin-up (the paper's kind): the exponential keeps it, and
+    /// agrees with DOP853 at rtol 1e-12; a fast one (speed² reaches the
+    /// first stiffness within 0.2 s): it hands over to DOP853 and the result
+    /// still agrees.
+    #[test]
+    fn keeps_the_exponential_when_slow_hands_over_when_fast() {
+        for (omega, t_ramp, expect_switch) in [(0.5, 10.0, false), (400.0, 0.2, true)] {
+            let mut sys = Spin::new(omega, t_ramp);
+            let reference = run(&mut Dop853::new(4, Tolerances { rtol: 1e-12, atol: 1e-16 }), &mut sys, 0.5);
+            let mut auto = LinearAuto::new(4, TOL);
+            let w = run(&mut auto, &mut sys, 0.5);
+            let err = rel_err(&w, &reference);
+            println!("Ω {omega}: error {err:.2e}, {} switches, active {}, {} cexp rebuilds, {:?}", auto.switches, auto.active(), auto.cexp.rebuilds, auto.stats());
+            assert!(err < 1e-6, "Ω {omega}: error {err:e}");
+            assert_eq!(auto.switches > 0, expect_switch, "Ω {omega}: {} switches", auto.switches);
+        }
+    }
+
+    /// save → restore in the middle of a run continues bit for bit, whether
+    /// the state was taken on the exponential or on DOP853.
+    #[test]
+    fn save_restore_bit_identical_in_both_modes() {
+        let mut modes = Vec::new();
+        for (omega, t_ramp) in [(0.5, 10.0), (400.0, 0.2)] {
+            let mut sys = Spin::new(omega, t_ramp);
+            let mut a = LinearAuto::new(4, TOL);
+            a.reset(0.0, &Y0);
+            for k in 1..=150 {
+                a.advance(&mut sys, k as f64 * 1e-3, 1_000_000).unwrap();
+            }
+            let saved = a.save();
+            modes.push(a.active());
+            let mut b = LinearAuto::new(4, TOL);
+            b.restore(&saved).unwrap();
+            assert_eq!(a.active(), b.active());
+            for k in 151..=400 {
+                a.advance(&mut sys, k as f64 * 1e-3, 1_000_000).unwrap();
+                b.advance(&mut sys, k as f64 * 1e-3, 1_000_000).unwrap();
+                let bits = |x: &LinearAuto| x.y().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&a), bits(&b), "Ω {omega}, call {k}");
+            }
+            assert_eq!(a.stats(), b.stats());
+            let mut bad = saved.clone();
+            bad[0] = 2.0;
+            assert!(LinearAuto::new(4, TOL).restore(&bad).is_err());
+            assert!(LinearAuto::new(4, TOL).restore(&saved[..saved.len() - 1]).is_err());
+        }
+        assert_eq!(modes, ["cexp", "dop853"], "the states were not taken in both modes");
+    }
+}
