@@ -6,10 +6,14 @@ Runners (each in a subprocess with a timeout, so that a slow or broken series
 is recorded as unavailable instead of stopping the benchmark); each returns a
 dict ``ok, run_s, proc_s, steps, rejected, nfev, data`` (or ``ok=False, error``):
 
-* ``run_plate``   -- ``plate simulate``. ``run_s`` is the tool's own "run X s"
-  (everything after the assembly: integration, the outputs at every output
-  point and the CSV writing); ``proc_s`` the process wall time; steps,
-  rejected steps and right-hand-side evaluations from the same stderr line;
+* ``run_plate``   -- ``plate simulate --outputs LIST``. ``outputs`` is
+  passed as ``--outputs`` (default ``"w_probe"``: only w_probe is computed
+  and written at the output points, as the peers below do; ``"all"`` for
+  every output). ``run_s`` is the tool's own "run X s" (everything after the
+  assembly: integration, the requested outputs at every output point and the
+  CSV writing); ``proc_s`` the process wall time; steps, rejected steps and
+  right-hand-side evaluations from the same stderr line; ``outputs`` and
+  ``columns`` (the CSV header) record what was computed;
 * ``run_pyplate`` -- ``scripts/pyplate.py simulate`` (scipy ``solve_ivp``);
   ``run_s`` is pyplate's "integration X s" (the ``solve_ivp`` call alone,
   outputs computed afterwards and not counted), ``proc_s`` the process wall
@@ -151,11 +155,13 @@ def _simulate(argv_head: list[str], argv_tail: list[str], cfg: dict, scene: dict
     return {"ok": True, "proc_s": proc, "data": read_csv(o)}, m, proc
 
 
-def run_plate(cfg: dict, scene: dict, work: Path, timeout: float) -> dict:
-    """One `plate simulate`; returns dict(ok, run_s, proc_s, steps, rejected, nfev, data | error)."""
-    r, m, _ = _simulate([str(plate_bin())], [], cfg, scene, work, timeout, _RE_PLATE)
+def run_plate(cfg: dict, scene: dict, work: Path, timeout: float, outputs: str = "w_probe") -> dict:
+    """One `plate simulate --outputs OUTPUTS` (default w_probe only, like the peers; "all" for every
+    output); returns dict(ok, run_s, proc_s, steps, rejected, nfev, outputs, columns, data | error)."""
+    r, m, _ = _simulate([str(plate_bin())], ["--outputs", outputs], cfg, scene, work, timeout, _RE_PLATE)
+    r["outputs"] = outputs
     if m:
-        r.update(run_s=float(m.group(1)), steps=int(m.group(2)), rejected=int(m.group(3)), nfev=int(m.group(4)))
+        r.update(run_s=float(m.group(1)), steps=int(m.group(2)), rejected=int(m.group(3)), nfev=int(m.group(4)), columns=list(r["data"]))
     return r
 
 

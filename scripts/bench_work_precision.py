@@ -22,19 +22,31 @@ then every series over a tolerance sweep, loosest first; atol = rtol x the
 scene's displacement scale (CVODE: rtol x the FMU's state nominals, as fmpy
 sets it). Error: max_t |w_probe - w_ref| / max_t |w_ref| on the output grid.
 Cost: median over repeated runs (3 when a run takes < --slow-s s of process
-time, else 1) of the integration wall time the tool reports (plate: "run",
-pyplate: "integration", fmpy: the simulate_fmu call), per simulated second;
-process wall time and right-hand-side evaluations are recorded too. Every run
-has a timeout; a timeout ends that series (tighter tolerances would be
-slower) and is a missing point; a scene has a wall-time budget after which
-the remaining (tightest) runs are skipped.
+time, else 1) of the integration wall time the tool reports (plate: "run" of
+`plate simulate --outputs w_probe`, i.e. only w_probe computed and written at
+the output points, as the peers do; pyplate: "integration", fmpy: the
+simulate_fmu call with output=["w_probe"]), per simulated second; process
+wall time and right-hand-side evaluations are recorded too. Every run has a
+timeout; a timeout ends that series (tighter tolerances would be slower) and
+is a missing point; a scene has a wall-time budget after which the remaining
+(tightest) runs are skipped.
+
+What every output costs us, reported separately: per scene, our DOP853 at
+rtol 1e-8 with `--outputs all` (every output -- torque, J_eff, energies, ...
+-- computed and written at every output point) against the same run with
+`--outputs w_probe`; and each of our sweep runs whose w_probe-only run takes
+at most --all-outputs-max-s s is re-run with `--outputs all` (same median
+rule), giving the tables' "ratio (all outputs)" columns (peer cost / cost of
+our best method with every output) and the plots' dotted series. These
+re-runs do not count against the scene budget.
 
 Writes into --out-dir (default docs/bench): work_precision_<scene>.png,
-work_precision.md (machine header, scenes, references, the cost and ratio
-table at errors 1e-3, 1e-6, 1e-9, the dominance check, the targets),
+work_precision.md (machine header, scenes, references, the --outputs all
+measurement, the cost and ratio table at errors 1e-3, 1e-6, 1e-9, the
+dominance check, the targets),
 work_precision.json (every run).
 
-    .venv/bin/python scripts/bench_work_precision.py            # full run (~30 min on 2 cores)
+    .venv/bin/python scripts/bench_work_precision.py            # full run (~30-40 min on 2 cores with the --outputs all re-runs)
     .venv/bin/python scripts/bench_work_precision.py --quick    # < 60 s, used by the smoke test
 """
 
@@ -56,7 +68,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_common as bc  # noqa: E402
 
 TARGETS = (1e-3, 1e-6, 1e-9)
-OURS = ("dopri5", "dop853", "radau5", "magnus")
+OURS = ("dopri5", "dop853", "radau5", "magnus", "cexp", "auto")
 SCIPY = ("DOP853", "Radau", "LSODA")
 LINEAR_LEVELS = ("linear", "stiffened")
 
@@ -172,7 +184,8 @@ def series_list(sc: dict, args) -> list[dict]:
     level = sc["cfg"].get("level", "stiffened")
     out = []
     for m in OURS:
-        if m == "magnus" and level not in LINEAR_LEVELS:
+        # cexp needs a linear level; auto elsewhere is dop853 (measured already)
+        if m in ("magnus", "cexp", "auto") and level not in LINEAR_LEVELS:
             continue
         out.append({"key": f"ours:{m}", "label": f"ours {m}", "kind": "ours", "method": m})
     out.append({"key": "cvode", "label": "CVODE (fmpy ME)", "kind": "cvode", "input_mode": "rhs"})
@@ -189,12 +202,14 @@ def tolerance_sweep(args) -> list[float]:
     return [10.0 ** -k for k in range(3, 13)]
 
 
-def run_one(sc: dict, s: dict, rtol: float, fmu: Path | None, work: Path, timeout: float, args) -> dict:
+def run_one(sc: dict, s: dict, rtol: float, fmu: Path | None, work: Path, timeout: float, args, outputs: str = "w_probe") -> dict:
+    """One point of a series (median of repeats). Our runs compute only w_probe unless
+    outputs="all" (the separate every-output measurement)."""
     atol = rtol * sc["q_scale"]
-    wd = work / f"{s['key'].replace(':', '_')}_{rtol:.0e}"
+    wd = work / f"{s['key'].replace(':', '_')}_{rtol:.0e}" / outputs
     if s["kind"] == "ours":
         cfg = with_solver(sc["cfg"], s["method"], rtol, atol)
-        return bc.measure(lambda: bc.run_plate(cfg, sc["scene"], wd, timeout), args.repeats, args.slow_s)
+        return bc.measure(lambda: bc.run_plate(cfg, sc["scene"], wd, timeout, outputs=outputs), args.repeats, args.slow_s)
     if s["kind"] == "scipy":
         return bc.measure(lambda: bc.run_pyplate(sc["cfg"], sc["scene"], s["method"], rtol, atol, wd, timeout), args.repeats, args.slow_s)
     if fmu is None:
@@ -215,7 +230,7 @@ def run_scene(sc: dict, args, work: Path, log) -> dict:
     qs = sc["q_scale"]
     ref_timeout = args.ref_timeout
     log(f"[{sc['name']}] reference: dop853 rtol {rr:g}")
-    ref = bc.run_plate(with_solver(sc["cfg"], "dop853", rr, rr * qs), sc["scene"], work / "ref", ref_timeout)
+    ref = bc.run_plate(with_solver(sc["cfg"], "dop853", rr, rr * qs), sc["scene"], work / "ref", ref_timeout, outputs="w_probe")
     if not ref["ok"]:
         res["error"] = "reference failed: " + ref["error"]
         log("  " + res["error"])
@@ -230,7 +245,7 @@ def run_scene(sc: dict, args, work: Path, log) -> dict:
         if method.startswith("scipy:"):
             r = bc.run_pyplate(sc["cfg"], sc["scene"], method.split(":")[1], rt, rt * qs, work / f"refchk_{method.replace(':', '_')}", ref_timeout)
         else:
-            r = bc.run_plate(with_solver(sc["cfg"], method, rt, rt * qs), sc["scene"], work / f"refchk_{method}", ref_timeout)
+            r = bc.run_plate(with_solver(sc["cfg"], method, rt, rt * qs), sc["scene"], work / f"refchk_{method}", ref_timeout, outputs="w_probe")
         checks[label] = {"method": method, "rtol": rt, **strip(r)}
         if r["ok"]:
             checks[label]["err_vs_ref"] = bc.rel_err(t_ref, w_ref, r["data"]["t"], r["data"]["w_probe"])
@@ -242,23 +257,29 @@ def run_scene(sc: dict, args, work: Path, log) -> dict:
     if not args.skip_trunc:
         rt = sc["rtol_trunc"]
         log(f"[{sc['name']}] modal-truncation reference: {sc['trunc_label']}, dop853 rtol {rt:g}")
-        r = bc.run_plate(with_solver(sc["trunc_cfg"], "dop853", rt, rt * qs), sc["scene"], work / "trunc", args.trunc_timeout)
+        r = bc.run_plate(with_solver(sc["trunc_cfg"], "dop853", rt, rt * qs), sc["scene"], work / "trunc", args.trunc_timeout, outputs="w_probe")
         res["truncation"] = {"label": sc["trunc_label"], "cfg": sc["trunc_cfg"], "rtol": rt, **strip(r)}
         if r["ok"]:
             res["truncation"]["err_of_benchmark_model"] = bc.rel_err(r["data"]["t"], r["data"]["w_probe"], t_ref, w_ref)
         log(f"  discretisation error: {res['truncation'].get('err_of_benchmark_model', r.get('error'))}")
-    # what the outputs cost in our runs: the same run with only 10 output points
-    if not args.quick:
-        cfg8 = with_solver(sc["cfg"], "dop853", 1e-8, 1e-8 * qs)
-        coarse = dict(sc["scene"], dt_out=T / 10)
-        a = bc.measure(lambda: bc.run_plate(cfg8, sc["scene"], work / "out_fine", args.timeout), args.repeats, args.slow_s)
-        b = bc.measure(lambda: bc.run_plate(cfg8, coarse, work / "out_coarse", args.timeout), args.repeats, args.slow_s)
-        if a.get("ok") and b.get("ok"):
-            res["output_overhead"] = {"rtol": 1e-8, "method": "dop853", "n_out": int(round(T / sc["scene"]["dt_out"])), "run_s": a["run_s"], "run_s_10_outputs": b["run_s"], "nfev": a["nfev"], "nfev_10_outputs": b["nfev"]}
-            log(f"  output overhead: {a['run_s']:.4g} s with the scene's outputs, {b['run_s']:.4g} s with 10")
-    oo = res.get("output_overhead")
-    core = bool(oo) and oo["run_s_10_outputs"] < (1 - args.core_threshold) * oo["run_s"]
-    res["core_cost"] = core
+    # what every output costs us: the same run with --outputs all and with --outputs w_probe
+    # (time spent on --outputs all runs is kept out of the scene budget)
+    t_extra = time.perf_counter()
+    cfg8 = with_solver(sc["cfg"], "dop853", 1e-8, 1e-8 * qs)
+    a = bc.measure(lambda: bc.run_plate(cfg8, sc["scene"], work / "all_outputs" / "all", args.timeout, outputs="all"), args.repeats, args.slow_s)
+    b = bc.measure(lambda: bc.run_plate(cfg8, sc["scene"], work / "all_outputs" / "w_probe", args.timeout, outputs="w_probe"), args.repeats, args.slow_s)
+    if a.get("ok") and b.get("ok"):
+        res["all_outputs"] = {
+            "method": "dop853", "rtol": 1e-8, "n_out": int(round(T / sc["scene"]["dt_out"])) + 1,
+            "run_s_all": a["run_s"], "run_s_w_probe": b["run_s"], "nfev_all": a["nfev"], "nfev_w_probe": b["nfev"],
+            "steps_all": a["steps"], "steps_w_probe": b["steps"], "columns_all": a["columns"], "columns_w_probe": b["columns"],
+        }
+        log(f"  every output: dop853 rtol 1e-8 {a['run_s']:.4g} s with --outputs all ({len(a['columns'])} columns), "
+            f"{b['run_s']:.4g} s with w_probe only")
+    else:
+        res["all_outputs_error"] = (a.get("error") if not a.get("ok") else b.get("error")) or "failed"
+        log(f"  every-output measurement failed: {res['all_outputs_error']}")
+    extra_s = time.perf_counter() - t_extra
     # FMU for CVODE
     fmu, why = bc.pack_fmu(sc["cfg"], work / "fmu")
     res["fmu"] = str(fmu) if fmu else why
@@ -279,7 +300,7 @@ def run_scene(sc: dict, args, work: Path, log) -> dict:
                 entry.update(ok=False, skipped=True, error="skipped: this run is the reference")
             elif s["key"] in dead:
                 entry.update(ok=False, skipped=True, error=dead[s["key"]])
-            elif time.perf_counter() - t_scene > budget:
+            elif time.perf_counter() - t_scene - extra_s > budget:
                 entry.update(ok=False, skipped=True, error=f"skipped: scene budget {budget:.0f} s used up")
             else:
                 timeout = args.timeout
@@ -290,14 +311,15 @@ def run_scene(sc: dict, args, work: Path, log) -> dict:
                     entry["cost"] = r["run_s"] / T
                     entry["cost_proc"] = r["proc_s"] / T
                     entry["nfev_per_s"] = r["nfev"] / T if r.get("nfev") is not None else None
-                    if core and s["kind"] == "ours":
-                        # the same run with 10 output points: our integration without most of the output cost
-                        coarse = dict(sc["scene"], dt_out=T / 10)
-                        cfg = with_solver(sc["cfg"], s["method"], rtol, rtol * qs)
-                        rc = bc.run_plate(cfg, coarse, work / "core", timeout)
-                        if rc.get("ok"):
-                            entry["cost_core"] = rc["run_s"] / T
-                            entry["nfev_core"] = rc["nfev"]
+                    if s["kind"] == "ours" and args.all_outputs_max_s > 0 and r["run_s"] <= args.all_outputs_max_s:
+                        # the same run with every output computed and written (--outputs all)
+                        t_extra = time.perf_counter()
+                        ra = run_one(sc, s, rtol, fmu, work, timeout, args, outputs="all")
+                        if ra.get("ok"):
+                            entry["cost_all"] = ra["run_s"] / T
+                            entry["run_s_all"] = ra["run_s"]
+                            entry["nfev_all"] = ra["nfev"]
+                        extra_s += time.perf_counter() - t_extra
                     log(f"  {s['label']:<34} rtol {rtol:.0e}: err {entry['err']:.3e}, {r['run_s']:.4g} s (proc {r['proc_s']:.3g} s), nfev {r.get('nfev')}")
                 else:
                     log(f"  {s['label']:<34} rtol {rtol:.0e}: FAILED {r.get('error')}")
@@ -306,6 +328,7 @@ def run_scene(sc: dict, args, work: Path, log) -> dict:
             runs[s["key"]].append(entry)
     res["series"] = [{**s, "runs": runs[s["key"]]} for s in series]
     res["wall_s"] = time.perf_counter() - t_scene
+    res["all_outputs_wall_s"] = extra_s
     return res
 
 
@@ -315,14 +338,14 @@ def run_scene(sc: dict, args, work: Path, log) -> dict:
 
 
 def points(s: dict, cost_key: str = "cost"):
-    ok = [r for r in s["runs"] if r.get("ok") and r.get("err") is not None and math.isfinite(r["err"]) and r.get(cost_key)]
+    ok = [r for r in s.get("runs", []) if r.get("ok") and r.get("err") is not None and math.isfinite(r["err"]) and r.get(cost_key)]
     return [r["err"] for r in ok], [r[cost_key] for r in ok]
 
 
 def analyse(res: dict) -> dict:
     """Costs at the target errors, ratios to our best, dominance on [1e-9, 1e-3]."""
-    ours = [s for s in res["series"] if s["kind"] == "ours"]
-    peers = [s for s in res["series"] if s["kind"] != "ours"]
+    ours = [s for s in res["series"] if s.get("kind") == "ours"]
+    peers = [s for s in res["series"] if s.get("kind") != "ours"]
     at = {}
     for tgt in TARGETS:
         row = {}
@@ -335,13 +358,14 @@ def analyse(res: dict) -> dict:
             if c is not None and (best is None or c < best[1]):
                 best = (s["key"], c, kind)
         row["best"] = best
-        best_core = None
+        # our best method with every output computed (--outputs all re-runs, same errors)
+        best_all = None
         for s in ours:
-            e, c = points(s, "cost_core")
+            e, c = points(s, "cost_all")
             c, kind = bc.cost_at(e, c, tgt)
-            if c is not None and (best_core is None or c < best_core[1]):
-                best_core = (s["key"], c, kind)
-        row["best_core"] = best_core
+            if c is not None and (best_all is None or c < best_all[1]):
+                best_all = (s["key"], c, kind)
+        row["best_all"] = best_all
         at[tgt] = row
     # dominance: our envelope (min over our methods) vs each peer on a log grid
     grid = np.logspace(-9, -3, 25)
@@ -411,7 +435,7 @@ def cost_text(c: tuple) -> str:
 
 STYLE = {
     "ours:dopri5": ("tab:blue", "o", "-"), "ours:dop853": ("tab:orange", "s", "-"), "ours:radau5": ("tab:green", "^", "-"),
-    "ours:magnus": ("tab:red", "D", "-"), "cvode": ("tab:purple", "v", "--"), "cvode-zoh": ("tab:pink", "v", ":"),
+    "ours:magnus": ("tab:red", "D", "-"), "ours:cexp": ("tab:gray", "*", "-"), "ours:auto": ("black", "x", "-"), "cvode": ("tab:purple", "v", "--"), "cvode-zoh": ("tab:pink", "v", ":"),
     "scipy:DOP853": ("tab:brown", "s", "--"), "scipy:Radau": ("tab:olive", "^", "--"), "scipy:LSODA": ("tab:cyan", "P", "--"),
 }
 
@@ -435,11 +459,11 @@ def plot(res: dict, path: Path) -> None:
                 ax.loglog(x, y, ls=ls, marker=mk, color=col, label=lab, lw=1.6 if s["kind"] == "ours" else 1.2, ms=5)
             else:
                 ax.plot([], [], ls=ls, marker=mk, color=col, label=lab + " (no points)")
-            core = [(r["cost_core"], r["err"]) for r in s["runs"] if key == "cost" and r.get("cost_core") and r.get("err") and math.isfinite(r["err"]) and r["err"] > 0]
-            if core:
-                x, y = zip(*core)
+            every = [(r["cost_all"], r["err"]) for r in s["runs"] if key == "cost" and r.get("cost_all") and r.get("err") and math.isfinite(r["err"]) and r["err"] > 0]
+            if every:
+                x, y = zip(*every)
                 ax.loglog(x, y, ls=":", marker=mk, mfc="none", color=col, lw=0.9, ms=4, alpha=0.7,
-                          label=s["label"] + ", 10 output points")
+                          label=s["label"] + ", --outputs all")
         for t in TARGETS:
             ax.axhline(t, color="0.85", lw=0.8, zorder=0)
         u = res.get("reference_uncertainty")
@@ -458,23 +482,122 @@ def plot(res: dict, path: Path) -> None:
     plt.close(fig)
 
 
+def scene_md(res: dict) -> list[str]:
+    """The report section of one scene (raises KeyError & co. on an incomplete record)."""
+    L: list[str] = []
+    L += [f"## Scene `{res.get('name', '?')}`: {res.get('title', '')}", ""]
+    L += [res.get("note", ""), ""]
+    L += [f"- configuration: `{json.dumps(res.get('cfg'))}`", f"- scene: `{json.dumps(res.get('scene'))}`, atol scale {bc.fmt(res.get('q_scale'), 'g')} m"]
+    if res.get("sweep"):
+        L += ["- rtol sweep: " + ", ".join(f"{t:.0e}" for t in res["sweep"])]
+    if "error" in res:
+        L += ["", f"**{res['error']}**", ""]
+        return L
+    if "reference" not in res or "analysis" not in res:
+        L += ["", "**no reference or no runs recorded for this scene (skipped)**", ""]
+        return L
+    ref = res["reference"]
+    L += [f"- reference: our {ref['method']} at rtol {ref['rtol']:g}, atol {ref['atol']:.1e} ({ref['steps']} steps, {ref['run_s']:.3g} s); "
+          f"max |w_ref| = {ref['max_abs_w']:.4g} m"]
+    for lab, c in res.get("reference_checks", {}).items():
+        L += [f"  - check, {lab}: " + (f"differs by {c['err_vs_ref']:.2e}" if "err_vs_ref" in c else f"failed: {c.get('error')}")]
+    u = res.get("reference_uncertainty")
+    L += [f"  - reference uncertainty (largest check difference): {bc.fmt(u, '.2e')}; errors below it are not resolved"]
+    tr = res.get("truncation")
+    if tr:
+        if tr.get("ok"):
+            L += [f"- discretisation (modal truncation) error of the benchmarked model, against {tr['label']} at rtol {tr['rtol']:g}: "
+                  f"{tr['err_of_benchmark_model']:.2e} — reported separately; all errors in the tables are solver errors against the same-basis reference"]
+        else:
+            L += [f"- modal-truncation reference ({tr['label']}) failed: {tr.get('error')}"]
+    if any(r.get("ok") and "outputs" not in r for sr in res["series"] if sr.get("kind") == "ours" for r in sr.get("runs", [])):
+        L += ["- **these runs predate `plate simulate --outputs`: our costs below include computing and writing every output "
+              "at every output point, not w_probe only**"]
+    ao = res.get("all_outputs")
+    if ao:
+        try:
+            L += [f"- our cost with every output computed: {ao['method']} at rtol {ao['rtol']:g} takes {ao['run_s_all']:.3g} s with `--outputs all` "
+                  f"({len(ao['columns_all'])} CSV columns at each of the {ao['n_out']} output points; {ao['steps_all']} steps, {ao['nfev_all']} rhs) "
+                  f"vs {ao['run_s_w_probe']:.3g} s with w_probe only ({ao['steps_w_probe']} steps, {ao['nfev_w_probe']} rhs), "
+                  f"i.e. {ao['run_s_all'] / ao['run_s_w_probe']:.3g}× — the tables and the left panels use w_probe only"]
+        except (KeyError, TypeError, ZeroDivisionError):
+            L += ["- the `--outputs all` measurement of this scene is incomplete in the json (skipped)"]
+    elif res.get("all_outputs_error"):
+        L += [f"- the `--outputs all` measurement failed: {res['all_outputs_error']}"]
+    L += [f"- scene wall time {bc.fmt(res.get('wall_s'), '.0f')} s"
+          + (f" (of which {res['all_outputs_wall_s']:.0f} s `--outputs all` runs)" if isinstance(res.get("all_outputs_wall_s"), (int, float)) else "")
+          + f"; plot `work_precision_{res['name']}.png`", ""]
+    an = res["analysis"]
+    has_all = any(an["at"][t].get("best_all") for t in TARGETS)
+    if has_all:
+        L += ["Columns \"ratio (all outputs)\": the same peer cost against our best method re-run with `--outputs all` "
+              "(every output computed and written at every output point; same steps, so the same errors). "
+              "Row \"ours, best, --outputs all\": that cost.", ""]
+    per = 3 if has_all else 2
+    hdr = "| series | " + " | ".join(f"cost @ {t:.0e} (s/s) | ratio @ {t:.0e}" + (f" | ratio (all outputs) @ {t:.0e}" if has_all else "") for t in TARGETS) + " |"
+    L += [hdr, "|" + "---|" * (1 + per * len(TARGETS))]
+
+    def best_cell(b):
+        return "–" if b is None else cost_text((b[1], b[2])) + f" ({b[0].split(':')[1]})"
+
+    cells = []
+    for t in TARGETS:
+        cells += [best_cell(an["at"][t]["best"]), "1"] + (["–"] if has_all else [])
+    L += ["| **ours, best** | " + " | ".join(cells) + " |"]
+    if has_all:
+        cells = []
+        for t in TARGETS:
+            cells += [best_cell(an["at"][t]["best_all"]), "–", "1"]
+        L += ["| **ours, best, --outputs all** | " + " | ".join(cells) + " |"]
+    for s in res["series"]:
+        cells = []
+        for t in TARGETS:
+            c = an["at"][t][s["key"]]
+            cells += [cost_text(c), ratio_text(c, an["at"][t]["best"])]
+            if has_all:
+                cells += [ratio_text(c, an["at"][t]["best_all"]) if s["kind"] != "ours" else "–"]
+        L += [f"| {s['label']} | " + " | ".join(cells) + " |"]
+    L += ["", "Is our best method on/below each peer's curve for errors 1e-9 … 1e-3? Two checks: the cost ratio peer / our envelope "
+          "(cheapest of our methods) at 25 log-spaced errors where the peer's curve is interpolated (ours may be an upper bound); and "
+          "every peer run with error ≤ 1e-3 must be beaten by some run of ours (error and cost both ≤; errors below 3 × the "
+          "reference uncertainty count as equal).", ""]
+    L += ["| peer | errors covered | min ratio (peer / ours) | at error | max ratio | peer runs beaten by ours | ours on/below |", "|---|---|---|---|---|---|---|"]
+    for k, d in an["dominance"].items():
+        lab = next(s["label"] for s in res["series"] if s["key"] == k)
+        verdict = {None: "–", True: "yes", False: "no"}[d.get("verdict")]
+        L += [f"| {lab} | {d['covered']}/{d['of']} | {bc.fmt(d['min_ratio'])} | {bc.fmt(d['err_at_min'], '.1e')} | {bc.fmt(d['max_ratio'])} | {d['dominated']}/{d['peer_points']} | {verdict} |"]
+    fails = [(s["label"], r) for s in res["series"] for r in s["runs"] if not r.get("ok")]
+    if fails:
+        L += ["", "Missing points: " + "; ".join(f"{lab} rtol {r['rtol']:.0e}: {r.get('error')}" for lab, r in fails)]
+    L += [""]
+    return L
+
+
 def write_md(doc: dict, path: Path) -> None:
-    L = [f"# Work-precision benchmark{' (quick mode: tiny sweep, short scenes)' if doc['quick'] else ''}", "", doc["header"]]
+    args = doc.get("args") or {}
+    L = [f"# Work-precision benchmark{' (quick mode: tiny sweep, short scenes)' if doc.get('quick') else ''}", "", doc.get("header", "")]
     L += [
         "How to read: error = max_t |w_probe − w_ref| / max_t |w_ref| against the scene's reference (below). "
-        "Cost = the median integration wall time each tool reports (plate simulate: \"run\", everything after assembly "
-        "including the outputs at every output point and the CSV; pyplate: the solve_ivp call; CVODE: the fmpy "
-        "simulate_fmu call on an extracted FMU) divided by the simulated time; this is what the plots' left panels "
-        "and the tables show. Process wall times (with start-up, imports, assembly) and right-hand-side evaluation "
+        "Cost = the median integration wall time each tool reports (plate simulate `--outputs w_probe`: \"run\", everything "
+        "after assembly, i.e. the integration plus w_probe alone at every output point and the two-column CSV — only w_probe "
+        "is computed, as by the peers; pyplate: the solve_ivp call, w_probe computed afterwards and not counted; CVODE: the fmpy simulate_fmu call on an extracted "
+        "FMU, recording only w_probe) divided by the simulated time; this is what the plots' left panels "
+        "and the tables show. What every output (torque, J_eff, energies, angular momentum, q, qd, ...) costs us is shown "
+        "separately: per scene, our DOP853 at rtol 1e-8 with `--outputs all` against `--outputs w_probe`, and, where our "
+        "w_probe-only run took at most "
+        + (f"{args['all_outputs_max_s']:g} s" if isinstance(args.get("all_outputs_max_s"), (int, float)) else "a few seconds")
+        + ", the same sweep run again with `--outputs all` (columns \"ratio (all outputs)\": peer cost / cost of our best "
+        "method with every output computed and written at every output point, at the same errors; dotted series in the plots). Process wall times (with start-up, imports, assembly) and right-hand-side evaluation "
         "counts are in work_precision.json and the plots' right panels. Costs at a target error are interpolated in "
         "log-log on each series' Pareto front; \"≤ c\" means every point of the series was more accurate than the "
         "target (its cheapest cost is an upper bound; where runs on both sides of the target exist but the less accurate ones were dearer, the cost of the cheapest run reaching the target is given as is), \"not reached\" that no point got that accurate (or the "
         "runs that would have timed out). Ratio = series cost / cost of our best method at the same error (> 1: ours faster); \"≥\"/\"≤\" where one of the two costs is a bound, \"?\" where both are.",
         "",
-        f"Tolerances: rtol swept over {', '.join(f'{t:.0e}' for t in doc['sweep'])} (loosest first; a scene may use every other value, listed per scene), atol = rtol × the scene's "
+        f"Tolerances: rtol swept over {', '.join(f'{t:.0e}' for t in doc.get('sweep', []))} (loosest first; a scene may use every other value, listed per scene), atol = rtol × the scene's "
         "displacement scale for our methods and scipy; CVODE gets rtol and fmpy's abstol = rtol × the FMU's state nominals "
         "(h for transverse q, h²/a for in-plane q, × omega_1 for rates). Timeouts: "
-        f"{doc['args']['timeout']:.0f} s per run (a timeout ends the series), scene budget {doc['args']['budget_s']:.0f} s.",
+        f"{bc.fmt(args.get('timeout'), '.0f')} s per run (a timeout ends the series), scene budget {bc.fmt(args.get('budget_s'), '.0f')} s "
+        "(the `--outputs all` runs do not count against it).",
         "",
         "CVODE input: stock fmpy 0.3.32 `simulate_fmu` sets the inputs only at output points, not in CVODE's "
         "right-hand side, i.e. omega and omega_dot are held over each output interval whatever the tolerance. The "
@@ -483,77 +606,11 @@ def write_md(doc: dict, path: Path) -> None:
         "max step t_end/50); the paper scene also shows stock fmpy (\"stock input hold\").",
         "",
     ]
-    for res in doc["scenes"]:
-        L += [f"## Scene `{res['name']}`: {res['title']}", ""]
-        L += [res["note"], ""]
-        L += [f"- configuration: `{json.dumps(res['cfg'])}`", f"- scene: `{json.dumps(res['scene'])}`, atol scale {res['q_scale']:g} m"]
-        if res.get("sweep"):
-            L += ["- rtol sweep: " + ", ".join(f"{t:.0e}" for t in res["sweep"])]
-        if "error" in res:
-            L += ["", f"**{res['error']}**", ""]
-            continue
-        ref = res["reference"]
-        L += [f"- reference: our {ref['method']} at rtol {ref['rtol']:g}, atol {ref['atol']:.1e} ({ref['steps']} steps, {ref['run_s']:.3g} s); "
-              f"max |w_ref| = {ref['max_abs_w']:.4g} m"]
-        for lab, c in res["reference_checks"].items():
-            L += [f"  - check, {lab}: " + (f"differs by {c['err_vs_ref']:.2e}" if "err_vs_ref" in c else f"failed: {c.get('error')}")]
-        u = res.get("reference_uncertainty")
-        L += [f"  - reference uncertainty (largest check difference): {bc.fmt(u, '.2e')}; errors below it are not resolved"]
-        tr = res.get("truncation")
-        if tr:
-            if tr.get("ok"):
-                L += [f"- discretisation (modal truncation) error of the benchmarked model, against {tr['label']} at rtol {tr['rtol']:g}: "
-                      f"{tr['err_of_benchmark_model']:.2e} — reported separately; all errors in the tables are solver errors against the same-basis reference"]
-            else:
-                L += [f"- modal-truncation reference ({tr['label']}) failed: {tr.get('error')}"]
-        oo = res.get("output_overhead")
-        if oo:
-            L += [f"- our cost includes computing every output (torque, J_eff, energies, ...) at each of the {oo['n_out']} output points and writing the CSV: "
-                  f"{oo['method']} at rtol {oo['rtol']:g} takes {oo['run_s']:.3g} s ({oo['nfev']} rhs) with them, {oo['run_s_10_outputs']:.3g} s "
-                  f"({oo['nfev_10_outputs']} rhs) with 10 output points, i.e. about {max(0.0, 100 * (1 - oo['run_s_10_outputs'] / oo['run_s'])):.0f} % of that run is output"]
-        L += [f"- scene wall time {res['wall_s']:.0f} s; plot `work_precision_{res['name']}.png`", ""]
-        an = res["analysis"]
-        core = res.get("core_cost")
-        if core:
-            L += ["Columns \"ratio (10 out)\": the same ratio against our best method re-run with 10 output points "
-                  "(our integration without most of our output cost; errors from the full-output runs).", ""]
-        per = 3 if core else 2
-        hdr = "| series | " + " | ".join(f"cost @ {t:.0e} (s/s) | ratio @ {t:.0e}" + (f" | ratio (10 out) @ {t:.0e}" if core else "") for t in TARGETS) + " |"
-        L += [hdr, "|" + "---|" * (1 + per * len(TARGETS))]
-
-        def best_cell(b):
-            return "–" if b is None else cost_text((b[1], b[2])) + f" ({b[0].split(':')[1]})"
-
-        cells = []
-        for t in TARGETS:
-            cells += [best_cell(an["at"][t]["best"]), "1"] + (["–"] if core else [])
-        L += ["| **ours, best** | " + " | ".join(cells) + " |"]
-        if core:
-            cells = []
-            for t in TARGETS:
-                cells += [best_cell(an["at"][t]["best_core"]), "–", "1"]
-            L += ["| **ours, best, 10 output points** | " + " | ".join(cells) + " |"]
-        for s in res["series"]:
-            cells = []
-            for t in TARGETS:
-                c = an["at"][t][s["key"]]
-                cells += [cost_text(c), ratio_text(c, an["at"][t]["best"])]
-                if core:
-                    cells += [ratio_text(c, an["at"][t]["best_core"]) if s["kind"] != "ours" else "–"]
-            L += [f"| {s['label']} | " + " | ".join(cells) + " |"]
-        L += ["", "Is our best method on/below each peer's curve for errors 1e-9 … 1e-3? Two checks: the cost ratio peer / our envelope "
-              "(cheapest of our methods) at 25 log-spaced errors where the peer's curve is interpolated (ours may be an upper bound); and "
-              "every peer run with error ≤ 1e-3 must be beaten by some run of ours (error and cost both ≤; errors below 3 × the "
-              "reference uncertainty count as equal).", ""]
-        L += ["| peer | errors covered | min ratio (peer / ours) | at error | max ratio | peer runs beaten by ours | ours on/below |", "|---|---|---|---|---|---|---|"]
-        for k, d in an["dominance"].items():
-            lab = next(s["label"] for s in res["series"] if s["key"] == k)
-            verdict = {None: "–", True: "yes", False: "no"}[d.get("verdict")]
-            L += [f"| {lab} | {d['covered']}/{d['of']} | {bc.fmt(d['min_ratio'])} | {bc.fmt(d['err_at_min'], '.1e')} | {bc.fmt(d['max_ratio'])} | {d['dominated']}/{d['peer_points']} | {verdict} |"]
-        fails = [(s["label"], r) for s in res["series"] for r in s["runs"] if not r.get("ok")]
-        if fails:
-            L += ["", "Missing points: " + "; ".join(f"{lab} rtol {r['rtol']:.0e}: {r.get('error')}" for lab, r in fails)]
-        L += [""]
+    for res in doc.get("scenes", []):
+        try:
+            L += scene_md(res)
+        except (KeyError, TypeError, ValueError, IndexError, StopIteration) as e:
+            L += [f"## Scene `{res.get('name', '?')}`", "", f"**this scene's record is incomplete ({type(e).__name__}: {e}); skipped**", ""]
     L += ["## Targets", ""]
     for line in doc["targets"]:
         L += [f"- {line}"]
@@ -563,10 +620,12 @@ def write_md(doc: dict, path: Path) -> None:
 
 def targets(doc: dict) -> list[str]:
     out = []
-    paper = next((r for r in doc["scenes"] if r["name"] == "paper" and "analysis" in r), None)
+    paper = next((r for r in doc.get("scenes", []) if r.get("name") == "paper" and "analysis" in r), None)
     if paper:
         row = paper["analysis"]["at"][1e-6]
         for key, need in (("cvode", 20.0), ("scipy:DOP853", 100.0)):
+            if key not in row:
+                continue
             c = row.get(key)
             txt = ratio_text(c, row["best"]) if c else "–"
             if c is None or c[0] is None or row["best"] is None:
@@ -581,18 +640,18 @@ def targets(doc: dict) -> list[str]:
                     verdict = "MISSED"
                 else:
                     verdict = "not determined (the costs at 1e-6 are bounds)"
-            lab = next(s["label"] for s in paper["series"] if s["key"] == key)
+            lab = next((s.get("label", key) for s in paper["series"] if s.get("key") == key), key)
             extra = ""
-            if row.get("best_core") and c and c[0] is not None:
-                extra = f" (against our best re-run with 10 output points: ratio {ratio_text(c, row['best_core'])})"
+            if row.get("best_all") and c and c[0] is not None:
+                extra = f" (against our best with --outputs all, every output computed: ratio {ratio_text(c, row['best_all'])})"
             b = row["best"]
             out.append(f"paper scene at 1e-6: ours ≥ {need:g}x faster than {lab}: ratio {txt}" + (f" (ours: {b[0].split(':')[1]})" if b else "") + f" → {verdict}{extra}")
-    for r in doc["scenes"]:
+    for r in doc.get("scenes", []):
         if "analysis" not in r:
             continue
         bad = [(k, d) for k, d in r["analysis"]["dominance"].items() if d.get("verdict") is False]
         unc = [k for k, d in r["analysis"]["dominance"].items() if d.get("verdict") is None]
-        labels = {s["key"]: s["label"] for s in r["series"]}
+        labels = {s.get("key"): s.get("label", s.get("key")) for s in r.get("series", [])}
         if bad:
             v = "MISSED: " + ", ".join(labels[k] + (f" cheaper by up to {1 / d['min_ratio']:.3g}x (at error {d['err_at_min']:.1e})" if d["min_ratio"] is not None and d["min_ratio"] < 1 else "")
                                        + (f", {len(d['undominated'])} of its {d['peer_points']} runs not beaten by any run of ours" if d["undominated"] else "") for k, d in bad)
@@ -616,7 +675,9 @@ def main(argv=None) -> int:
     ap.add_argument("--trunc-timeout", type=float, default=None, help="modal-truncation reference (default 300 s)")
     ap.add_argument("--budget-s", type=float, default=None, help="wall-time budget per scene (default 450 s, quick 20 s)")
     ap.add_argument("--repeats", type=int, default=None, help="runs per point when fast (default 3, quick 1)")
-    ap.add_argument("--core-threshold", type=float, default=0.15, help="measure our methods also with 10 output points when outputs are more than this fraction of a run")
+    ap.add_argument("--all-outputs-max-s", type=float, default=5.0,
+                    help="re-run each of our sweep points with --outputs all when its w_probe-only run took at most this many seconds "
+                         "(the \"ratio (all outputs)\" columns; 0: off). The separate dop853 rtol 1e-8 measurement always runs")
     ap.add_argument("--slow-s", type=float, default=10.0, help="a run slower than this (process s) is not repeated")
     ap.add_argument("--skip-trunc", action="store_true", help="no modal-truncation reference (default in --quick)")
     ap.add_argument("--work", default=None, help="keep the runs' files here (default: a temporary directory)")
@@ -681,15 +742,29 @@ def jsonable(o):
 
 
 def rederive(src: Path, out: Path, argv_txt: list[str]) -> int:
-    """Tables, plots and targets again from the raw runs of a work_precision.json (no new runs)."""
-    doc = json.loads(src.read_text())
+    """Tables, plots and targets again from the raw runs of a work_precision.json (no new runs).
+    Parts missing from an older json (e.g. the --outputs all measurement) are skipped; a scene
+    whose raw runs cannot be analysed is reported as skipped, not a traceback."""
+    try:
+        doc = json.loads(src.read_text())
+    except (OSError, ValueError) as e:
+        print(f"cannot read {src}: {e}", file=sys.stderr)
+        return 2
+    if not isinstance(doc, dict) or not isinstance(doc.get("scenes"), list):
+        print(f"{src}: no \"scenes\" list, not a work_precision.json", file=sys.stderr)
+        return 2
     out.mkdir(parents=True, exist_ok=True)
     for res in doc["scenes"]:
-        if "series" in res:
-            res["analysis"] = analyse(res)
-            plot(res, out / f"work_precision_{res['name']}.png")
+        res.pop("analysis", None)  # stale (and keyed by strings in the json): re-derived below or skipped
+        if "series" in res and "reference" in res:
+            try:
+                res["analysis"] = analyse(res)
+                plot(res, out / f"work_precision_{res.get('name', 'scene')}.png")
+            except (KeyError, TypeError, ValueError) as e:
+                res.pop("analysis", None)
+                print(f"scene {res.get('name')}: cannot re-derive ({type(e).__name__}: {e}), skipped", file=sys.stderr)
     doc["targets"] = targets(doc)
-    run_header = doc.get("header_run", doc["header"])
+    run_header = doc.get("header_run", doc.get("header", ""))
     doc["header_run"] = run_header
     doc["header"] = run_header + (f"Tables, plots and targets re-derived from these runs' raw data (no new runs) by "
                                   f"`scripts/bench_work_precision.py {' '.join(argv_txt)}` on {time.strftime('%Y-%m-%d %H:%M:%S %Z')}.\n")

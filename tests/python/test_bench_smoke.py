@@ -1,8 +1,10 @@
 """Smoke test of scripts/bench_work_precision.py: the --quick run into a
-temporary directory produces every output, the ratio tables parse, and the
-measured errors of at least one of our methods fall with the tolerance (so
-a broken error measure, reference or runner fails here, not only in the
-full benchmark)."""
+temporary directory produces every output, the ratio tables parse, our
+benchmarked runs compute only w_probe (`plate simulate --outputs w_probe`,
+like the peers) while the separate `--outputs all` measurement computes
+every output over the same integration, and the measured errors of at least
+one of our methods fall with the tolerance (so a broken error measure,
+reference or runner fails here, not only in the full benchmark)."""
 
 from __future__ import annotations
 
@@ -56,30 +58,63 @@ def test_quick_benchmark_outputs(plate, tmp_path):
     assert "Machine:" in md and "nproc" in md
     assert "## Targets" in md
 
-    # the tables: header, separator, "ours, best", one row per series; 1 + 2 x 3 columns
+    assert "10 output points" not in md and "ratio (10 out)" not in md  # the old workaround is gone
+    assert "`--outputs w_probe`" in md
+
+    # the tables: header, separator, "ours, best", "ours, best, --outputs all", one row per series;
+    # 1 + 3 x 3 columns (cost, ratio, ratio against our best with every output, per target error)
     tables = _tables(md)
     assert set(tables) == set(SCENES), tables.keys()
     doc = json.loads(js_path.read_text())
     for sc in doc["scenes"]:
         rows = tables[sc["name"]]
         hdr = rows[0]
-        assert hdr[0] == "series" and len(hdr) >= 7, hdr
+        assert hdr[0] == "series" and len(hdr) == 10, hdr
         assert [c for c in hdr if c.startswith("cost @")] == ["cost @ 1e-03 (s/s)", "cost @ 1e-06 (s/s)", "cost @ 1e-09 (s/s)"]
+        assert [c for c in hdr if c.startswith("ratio (all outputs)")] == [f"ratio (all outputs) @ {t}" for t in ("1e-03", "1e-06", "1e-09")]
+        cost_i = [i for i, c in enumerate(hdr) if c.startswith("cost @")]
+        ratio_i = [i for i, c in enumerate(hdr) if c.startswith("ratio")]
         body = rows[2:]
         assert body[0][0] == "**ours, best**"
+        assert body[1][0] == "**ours, best, --outputs all**"
         labels = [r[0] for r in body]
         for s in sc["series"]:
             assert s["label"] in labels, (s["label"], labels)
         for r in body:
             assert len(r) == len(hdr), r
-        # our best method reaches 1e-3 in every quick scene: a number, ratio 1
-        best = body[0]
-        assert _cell_number(best[1]) is not None and _cell_number(best[1]) > 0, best
-        assert best[2] == "1"
-        # every peer's ratio cell is a number, a bound, '?' or '–'
-        for r in body[1:]:
-            for c in r[2::2]:
-                assert c in ("–", "?") or _cell_number(c) is not None, (r, c)
+        # our best method reaches 1e-3 in every quick scene, with w_probe only and with every output:
+        # a positive number, ratio 1 against itself
+        for row, one in ((body[0], hdr.index("ratio @ 1e-03")), (body[1], hdr.index("ratio (all outputs) @ 1e-03"))):
+            assert _cell_number(row[1]) is not None and _cell_number(row[1]) > 0, row
+            assert row[one] == "1", row
+        # every ratio cell is a number, a bound, '?' or '–'; every cost cell a number, a bound or 'not reached'
+        for r in body:
+            for i in ratio_i:
+                assert r[i] in ("–", "?") or _cell_number(r[i]) is not None, (r, hdr[i], r[i])
+            for i in cost_i:
+                assert r[i] == "not reached" or _cell_number(r[i]) is not None, (r, hdr[i], r[i])
+
+        # our sweep runs computed and wrote w_probe only; their --outputs all re-runs took the same steps
+        n_all = 0
+        for s in sc["series"]:
+            if s["kind"] != "ours":
+                continue
+            for r in s["runs"]:
+                if not r.get("ok"):
+                    continue
+                assert r["outputs"] == "w_probe" and r["columns"] == ["t", "w_probe"], (s["key"], r.get("columns"))
+                if "cost_all" in r:
+                    n_all += 1
+                    assert r["nfev_all"] == r["nfev"], (s["key"], r["rtol"], r["nfev"], r["nfev_all"])
+        assert n_all >= 3, (sc["name"], n_all)
+        # the separate measurement: dop853 rtol 1e-8, every output vs w_probe only, same integration
+        ao = sc["all_outputs"]
+        assert ao["columns_w_probe"] == ["t", "w_probe"]
+        assert {"w_probe", "tau_hub", "J_eff", "energy.kinetic", "q[1]", "qd[1]"} <= set(ao["columns_all"]), ao["columns_all"]
+        assert ao["nfev_all"] == ao["nfev_w_probe"] > 0 and ao["steps_all"] == ao["steps_w_probe"] > 0, ao
+        assert ao["run_s_all"] > 0 and ao["run_s_w_probe"] > 0
+        sec = md.split(f"## Scene `{sc['name']}`", 1)[1].split("\n## ", 1)[0]
+        assert "our cost with every output computed: dop853 at rtol 1e-08 takes" in sec and "with `--outputs all`" in sec, sec[:2000]
 
     # errors fall with the tolerance for at least one of our methods (paper scene)
     paper = next(s for s in doc["scenes"] if s["name"] == "paper")
@@ -105,3 +140,5 @@ def test_quick_benchmark_outputs(plate, tmp_path):
     assert "re-derived" in md2
     t2 = _tables(md2)
     assert {k: [r[0] for r in v] for k, v in t2.items()} == {k: [r[0] for r in v] for k, v in tables.items()}
+    assert t2 == tables  # the same numbers: the analysis depends on the recorded runs only
+    assert md2.count("our cost with every output computed") == len(SCENES)
