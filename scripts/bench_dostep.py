@@ -111,7 +111,10 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=5000)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--out-dir", default=str(ROOT / "docs" / "bench"))
+    ap.add_argument("--methods", default="auto,dop853,cexp",
+                    help="solver.method values of the paper FMU to measure side by side (the first is the one fmpy's overhead is measured with)")
     args = ap.parse_args(argv)
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     h = 1e-3
@@ -119,9 +122,13 @@ def main(argv=None) -> int:
     outs_rigid = ["tau_hub", "J_eff", "tau_state"]
     with tempfile.TemporaryDirectory() as td:
         work = Path(td)
-        paper = pack({}, work, "paper")
+        papers = {m: pack({} if m == "auto" else {"solver": {"method": m}}, work, f"paper_{m}") for m in methods}
+        paper = papers[methods[0]]
         rigid = pack({"level": "rigid"}, work, "rigid")
         res = {k: [] for k in ("step_paper", "step_rigid", "ctypes_paper", "ctypes_rigid", "fmpy_rigid", "fmpy_paper")}
+        for m in methods:
+            res[f"step_{m}"] = []
+            res[f"ctypes_{m}"] = []
         # the series alternate inside each repeat, so load changes hit all alike
         for _ in range(args.repeats):
             res["step_paper"].append(ctypes_loop(paper, args.steps, h, []))
@@ -130,6 +137,9 @@ def main(argv=None) -> int:
             res["ctypes_rigid"].append(ctypes_loop(rigid, args.steps, h, outs_rigid))
             res["fmpy_rigid"].append(fmpy_loop(rigid, args.steps, h, outs_rigid))
             res["fmpy_paper"].append(fmpy_loop(paper, args.steps, h, outs_plate))
+            for m in methods:
+                res[f"step_{m}"].append(ctypes_loop(papers[m], args.steps, h, []))
+                res[f"ctypes_{m}"].append(ctypes_loop(papers[m], args.steps, h, outs_plate))
     med = {k: statistics.median(v) for k, v in res.items()}
     work_s = med["step_paper"] - med["step_rigid"]
     work_out_s = med["ctypes_paper"] - med["ctypes_rigid"]
@@ -139,12 +149,18 @@ def main(argv=None) -> int:
     overhead = med["fmpy_paper"] - med["ctypes_paper"]
     ratio = work_s / overhead
     ratio_out = work_out_s / overhead
+    per_method = {m: {"work_s": med[f"step_{m}"] - med["step_rigid"], "work_with_outputs_s": med[f"ctypes_{m}"] - med["ctypes_rigid"]} for m in methods}
+    for m, v in per_method.items():
+        v["ratio"] = v["work_s"] / overhead
+        v["ratio_with_outputs"] = v["work_with_outputs_s"] / overhead
     doc = {"header": machine_header("bench_dostep.py", sys.argv[1:]), "h": h, "steps": args.steps, "runs": res, "median": med,
+           "methods": methods, "per_method": per_method,
            "work_per_step_s": work_s, "fmpy_overhead_per_step_s": overhead, "ratio": ratio,
            "work_with_outputs_per_step_s": work_out_s, "ratio_with_outputs": ratio_out}
     (out / "dostep.json").write_text(json.dumps(doc, indent=1))
     L = ["# One fmi2DoStep against fmpy's per-step overhead", "", doc["header"].replace("\n", " "), "",
-         f"Paper configuration (stiffened, 3×3), 1 ms steps along the paper's spin-up, {args.steps} steps, median of {args.repeats} runs.", "",
+         f"Paper configuration (stiffened, 3×3), 1 ms steps along the paper's spin-up, {args.steps} steps, median of {args.repeats} runs; "
+         f"the paper FMU below uses solver.method = {methods[0]}.", "",
          "| measurement | µs per step |", "|---|---|",
          f"| ctypes SetReal(omega, omega_dot) + DoStep, paper FMU | {med['step_paper'] * 1e6:.2f} |",
          f"| same calls, rigid-level FMU (no integration) | {med['step_rigid'] * 1e6:.2f} |",
@@ -156,7 +172,12 @@ def main(argv=None) -> int:
          f"| **fmpy's own overhead per step** (fmpy total − time inside the FMU's calls) | **{overhead * 1e6:.1f}** |",
          f"| fmpy.simulate_fmu per step, rigid FMU (3 outputs; a lower bound of fmpy's overhead) | {med['fmpy_rigid'] * 1e6:.1f} |", "",
          f"doStep work / fmpy overhead = **{ratio:.3f}** (target ≤ 0.1); with the outputs (J_eff needs 4 more torque "
-         f"evaluations at the stiffened level) {ratio_out:.3f}.", ""]
+         f"evaluations at the stiffened level) {ratio_out:.3f}.", "",
+         "Per solver.method (same loops, measured in the same repeats; work = paper FMU − rigid FMU):", "",
+         "| solver.method | work per doStep (µs) | / fmpy overhead | work with the 6 outputs (µs) | / fmpy overhead |", "|---|---|---|---|---|"]
+    for m, v in per_method.items():
+        L.append(f"| {m} | {v['work_s'] * 1e6:.2f} | {v['ratio']:.3f} | {v['work_with_outputs_s'] * 1e6:.2f} | {v['ratio_with_outputs']:.3f} |")
+    L.append("")
     (out / "dostep.md").write_text("\n".join(L))
     print("\n".join(L))
     return 0

@@ -5,7 +5,10 @@ nonlinear ones).
 
 For each level and transverse mode grid [k, k] / [k, k+1] (ssss, in-plane
 fixed), one `plate simulate` at constant hub speed (a third of the first
-natural frequency, 10 output points; every mode starts displaced by 1e-3 h) measures, side by side in one run:
+natural frequency, 10 output points; every mode starts displaced by 1e-3 h)
+measures, side by side in one run (with `--outputs w_probe`: only w_probe is
+computed at the output points, so the "run" time is the integration's, not
+polluted by J_eff, the energies or the CSV of every coordinate):
 
 * cost per right-hand-side evaluation (integration time / evaluations), the
   quantity the targets are about: O(n²) for a linear level (a dense n × n
@@ -14,6 +17,11 @@ natural frequency, 10 output points; every mode starts displaced by 1e-3 h) meas
   explicit step follows the highest natural frequency (∝ n for a plate);
 * Magnus (linear levels): the step at constant speed is the exact flow,
   so cost per simulated second is one cached exponential plus O(n²) per step.
+* auto at the stiffened level (the cached exponential, `cexp`; at constant
+  speed it keeps it): one O(n³) exponential set-up per run, then O(n²) per
+  1 ms output step; measured as the difference of runs over 1 s and 2 s
+  (cost of running on, per simulated second; "per rhs" is then per
+  coefficient evaluation) with the set-up reported apart.
 
 Writes docs/bench/scaling.png, docs/bench/scaling.md and scaling.json.
 Timings are medians of --repeats runs (default 3). Usage:
@@ -39,6 +47,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_common import machine_header, plate_bin  # noqa: E402
 
+OUTPUTS = "w_probe"  # `plate simulate --outputs`: only w_probe at the output points (integration cost only)
 RE = re.compile(r"run ([0-9.eE+-]+) s, (\d+) steps \((\d+) rejected\), (\d+) rhs evaluations, (\d+) quadrature points")
 
 
@@ -49,16 +58,16 @@ def first_frequency(cfg: dict, work: Path) -> float:
     return json.loads(out)["frequencies"][0]
 
 
-def one(cfg: dict, t_end: float, work: Path, repeats: int) -> dict | None:
+def one(cfg: dict, t_end: float, work: Path, repeats: int, dt_out: float | None = None) -> dict | None:
     c, s, o = work / "c.json", work / "s.json", work / "o.csv"
     c.write_text(json.dumps(cfg))
     w = 0.0
     if cfg["level"] != "rigid":
         w = first_frequency(cfg, work) / 3.0
-    s.write_text(json.dumps({"profile": "constant", "omega": w, "t_end": t_end, "dt_out": t_end / 10}))
+    s.write_text(json.dumps({"profile": "constant", "omega": w, "t_end": t_end, "dt_out": dt_out or t_end / 10}))
     runs = []
     for _ in range(repeats):
-        p = subprocess.run([str(plate_bin()), "simulate", "--config", str(c), "--scene", str(s), "--out", str(o)],
+        p = subprocess.run([str(plate_bin()), "simulate", "--config", str(c), "--scene", str(s), "--out", str(o), "--outputs", OUTPUTS],
                            capture_output=True, text=True, timeout=600)
         m = RE.search(p.stderr)
         if p.returncode != 0 or not m:
@@ -69,6 +78,23 @@ def one(cfg: dict, t_end: float, work: Path, repeats: int) -> dict | None:
     steps, rhs, npts = runs[0][1], runs[0][2], runs[0][3]
     return {"run_s": run_s, "steps": steps, "rhs": rhs, "points": npts,
             "per_rhs_s": run_s / max(rhs, 1), "per_sim_s": run_s / t_end}
+
+
+def one_marginal(cfg: dict, t_end: float, work: Path, repeats: int) -> dict | None:
+    """The cached exponential (auto at a linear level, constant speed): one
+    exponential set up front (O(n³), once per run), then O(n²) per 1 ms
+    output step. Runs over t_end and 2 t_end with 1 ms outputs; the
+    difference per simulated second is the cost of running on, the rest the
+    one-off set-up (both reported)."""
+    a = one(cfg, t_end, work, repeats, dt_out=1e-3)
+    b = one(cfg, 2 * t_end, work, repeats, dt_out=1e-3)
+    if a is None or b is None:
+        return None
+    per_sim = max(b["run_s"] - a["run_s"], 1e-12) / t_end
+    d_rhs = max(b["rhs"] - a["rhs"], 1)
+    return {"run_s": b["run_s"], "steps": b["steps"], "rhs": b["rhs"], "points": b["points"],
+            "per_rhs_s": max(b["run_s"] - a["run_s"], 1e-12) / d_rhs, "per_sim_s": per_sim,
+            "setup_s": max(a["run_s"] - per_sim * t_end, 0.0), "marginal": True}
 
 
 def fit_slope(n, y) -> float:
@@ -90,7 +116,7 @@ def main(argv=None) -> int:
     grids = lambda kmax: [(k, k2) for k in range(1, kmax + 1) for k2 in (k, k + 1) if k * k2 <= kmax * kmax]
     series = [
         ("linear", "dop853", kmax_lin), ("stiffened", "dop853", kmax_lin),
-        ("stiffened", "magnus", kmax_lin), ("nonlinear", "dop853", kmax_nl),
+        ("stiffened", "magnus", kmax_lin), ("stiffened", "auto", kmax_lin), ("nonlinear", "dop853", kmax_nl),
     ]
     results = {}
     t_start = time.perf_counter()
@@ -107,7 +133,11 @@ def main(argv=None) -> int:
                        "initial": {"q": [2e-5] * n}}
                 # simulated time: long enough for ~1e3 steps of the explicit method
                 t_end = 0.02 if n <= 30 else 0.005
-                r = one(cfg, t_end, work, repeats)
+                if method == "auto":
+                    t_end = 1.0
+                    r = one_marginal(cfg, t_end, work, repeats)
+                else:
+                    r = one(cfg, t_end, work, repeats)
                 if r is None:
                     continue
                 r.update({"n": n, "grid": [kx, ky], "t_end": t_end})
@@ -152,12 +182,17 @@ def main(argv=None) -> int:
     fig.tight_layout()
     fig.savefig(out / "scaling.png", dpi=120)
 
-    doc = {"header": machine_header("bench_scaling.py", sys.argv[1:]), "elapsed_s": elapsed, "results": results, "fits": fits}
+    doc = {"header": machine_header("bench_scaling.py", sys.argv[1:]), "elapsed_s": elapsed, "outputs": OUTPUTS, "results": results, "fits": fits}
     (out / "scaling.json").write_text(json.dumps(doc, indent=1))
     lines = [
         "# Cost against mode count",
         "",
         "Generated by `scripts/bench_scaling.py` (do not edit). " + doc["header"].replace("\n", " "),
+        "",
+        f"Every run is `plate simulate --outputs {OUTPUTS}` at constant hub speed ω₁/3 with 10 output points: only w_probe is "
+        "computed and written at the output points, so the times (the tool's \"run\": everything after assembly) are the "
+        "integration's — per right-hand-side evaluation and per simulated second — without the cost of J_eff, the energies "
+        "or writing every coordinate.",
         "",
         "Log–log slopes fitted over n ≥ 9 (cost ∝ n^slope):",
         "",
@@ -166,10 +201,14 @@ def main(argv=None) -> int:
     ]
     for key, f in fits.items():
         lines.append(f"| {key} | {f['per_rhs_vs_n']:.2f} | {f['per_rhs_vs_n_Nq']:.2f} | {f['per_sim_s_vs_n']:.2f} |")
-    lines += ["", "| series | n | N_q | µs per rhs | s per simulated s | steps |", "|---|---|---|---|---|---|"]
+    lines += ["", "stiffened/auto (the cached exponential at constant speed): s per simulated s is the cost of running on "
+              "(difference of a 2 s and a 1 s run with 1 ms outputs), µs per rhs is per coefficient evaluation, and the "
+              "one-off exponential set-up of a run is the last column.", "",
+              "| series | n | N_q | µs per rhs | s per simulated s | steps | one-off set-up (s) |", "|---|---|---|---|---|---|---|"]
     for key, rows in results.items():
         for r in rows:
-            lines.append(f"| {key} | {r['n']} | {r['points']} | {r['per_rhs_s'] * 1e6:.3f} | {r['per_sim_s']:.3e} | {r['steps']} |")
+            setup = f"{r['setup_s']:.3e}" if r.get("marginal") else "–"
+            lines.append(f"| {key} | {r['n']} | {r['points']} | {r['per_rhs_s'] * 1e6:.3f} | {r['per_sim_s']:.3e} | {r['steps']} | {setup} |")
     lines += ["", "![scaling](scaling.png)", ""]
     (out / "scaling.md").write_text("\n".join(lines))
     print(f"wrote {out}/scaling.png, scaling.md, scaling.json in {elapsed:.0f} s")
