@@ -131,6 +131,9 @@ impl Plate {
                 let dw = omega_dot.abs().max(1.0);
                 o.j_eff = if self.nd == 0 {
                     self.asm.j0 // rigid: τ = J₀ ω̇ exactly
+                } else if self.level == Level::Stiffened && self.red.is_some() && self.lin.is_some() {
+                    // analytic, from the field state `torque` just left in s
+                    self.j_eff_stiffened(q, omega, omega_dot, s)
                 } else if matches!(self.level, Level::Linear | Level::Full) {
                     // affine in ω̇: one difference is exact (up to round-off)
                     (self.torque(q, qd, omega, omega_dot + dw, s).0 - tau) / dw
@@ -148,6 +151,45 @@ impl Plate {
             (o.kinetic, o.strain, o.jacobi) = self.energies(q, qd, omega, omega_dot, s);
         }
         o
+    }
+
+    /// ∂τ/∂ω̇ at the stiffened level, analytically. With the reduced
+    /// coordinates qa = [q; ω²; ω̇], q̇a = [q̇; 2ωω̇; 0], q̈a = [q̈; 2ω̇²; 0]
+    /// and q̈ = q̈₀ + ω̇ a₁, a₁ = −(Ê q + b̂_e) (1/s²·m per rad/s²):
+    /// τ = ω̇ J + ω J̇ + cᵀ q̈a with J = J₀ − 2 f_cᵀqa − qaᵀC qa,
+    /// J̇ = −2 (f_c + C qa)ᵀ q̇a, c = f_e + G qa, so (L = index of ω̇,
+    /// W = index of ω²)
+    /// ∂τ/∂ω̇ = J + ω̇ ∂J + ω ∂J̇ + G[:, L]ᵀ q̈a + cᵀ [a₁; 4ω̇; 0],
+    /// ∂J = −2 f_c,L − (C qa)_L − (Cᵀ qa)_L, ∂J̇ = −2 (2ω (f_c + C qa)_W + (Cᵀ q̇a)_L).
+    /// Equal to the 5-point stencil of τ (cubic in ω̇) to round-off (test
+    /// `stiffened_j_eff_is_the_stencil`); s.qa, s.qda, s.qdda must hold the
+    /// field state at (q, q̇, ω, ω̇) (as `torque` leaves them). kg·m².
+    fn j_eff_stiffened(&self, q: &[f64], omega: f64, omega_dot: f64, s: &mut Scratch) -> f64 {
+        let a = &self.asm;
+        let r = self.red.as_ref().unwrap();
+        let l = self.lin.as_ref().unwrap();
+        let n3 = a.n3;
+        let nt = n3 + 2;
+        let (iw, il) = (n3, n3 + 1);
+        let qa = s.qa.rows(0, nt);
+        let qda = s.qda.rows(0, nt);
+        let qdda = s.qdda.rows(0, nt);
+        let mut t = s.ta.rows_mut(0, nt);
+        t.gemv(1.0, &r.c, &qa, 0.0);
+        let j = a.j0 - 2.0 * r.fc.dot(&qa) - qa.dot(&t);
+        // derivatives of the formulas `torque` evaluates (J̇ as −2 (f_c + C qa)ᵀ q̇a)
+        let dj = -2.0 * r.fc[il] - t[il] - r.c.column(il).dot(&qa);
+        let djdot = -2.0 * (2.0 * omega * (r.fc[iw] + t[iw]) + r.c.column(il).dot(&qda));
+        let dc_qdda = r.g.column(il).dot(&qdda);
+        // c = f_e + G qa
+        t.copy_from(&r.fe);
+        t.gemv(1.0, &r.g, &qa, 1.0);
+        // a₁ = −(Ê q + b̂_e)
+        let mut a1 = s.force.rows_mut(0, n3);
+        a1.gemv(-1.0, &l.e, &DVectorView::from_slice(&q[..n3], n3), 0.0);
+        a1.axpy(-1.0, &l.be, 1.0);
+        let c_dqdda = t.rows(0, n3).dot(&a1) + t[iw] * 4.0 * omega_dot;
+        j + omega_dot * dj + omega * djdot + dc_qdda + c_dqdda
     }
 
     /// In-plane response −K_mm⁻¹ ∫ Bᵀ C ε to the strains in s.ex, s.ey, s.gm,

@@ -393,3 +393,33 @@ fn output_groups_compute_only_what_is_asked() {
         assert_eq!(fields(&m).map(f64::to_bits), full.map(f64::to_bits), "{level}: merged groups");
     }
 }
+
+/// The analytic J_eff of the stiffened level equals the 5-point stencil of
+/// τ in ω̇ (exact for its cubic dependence) to round-off, with and without
+/// Coriolis coupling (tilted axis, hub radius), at rest and spinning.
+#[test]
+fn stiffened_j_eff_is_the_stencil() {
+    for json in [
+        r#"{"level": "stiffened"}"#,
+        r#"{"level": "stiffened", "boundary": "cfff", "inplane": "root", "hub": {"R": 0.2, "theta": 0.7}, "rotary_inertia": true, "modes": {"transverse": [3, 2]}}"#,
+    ] {
+        let c = cfg(json);
+        let p = Plate::new(&c);
+        let nd = p.nd;
+        let mut s = p.scratch();
+        for (k, (om, omd)) in [(0.0, 0.0), (3.0, 1.5), (-40.0, 250.0), (7.0, -3e3)].into_iter().enumerate() {
+            let q: Vec<f64> = (0..nd).map(|i| c.plate.h * (0.3 + 0.1 * k as f64) / (1.0 + i as f64) * if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
+            let qd: Vec<f64> = (0..nd).map(|i| 0.2 * (i as f64 - 1.0) * (1.0 + k as f64)).collect();
+            let analytic = p.outputs_in(&q, &qd, om, omd, super::outputs::OutputGroups::J_EFF, &mut s).j_eff;
+            let dw = f64::max(f64::abs(omd), 1.0);
+            let t: Vec<f64> = [2.0, 1.0, -1.0, -2.0].iter().map(|m| p.torque(&q, &qd, om, omd + m * dw, &mut s).0).collect();
+            let stencil = (-t[0] + 8.0 * t[1] - 8.0 * t[2] + t[3]) / (12.0 * dw);
+            println!("{json} ω {om} ω̇ {omd}: J_eff {analytic:.12e} vs stencil {stencil:.12e}");
+            assert!((analytic - stencil).abs() < 1e-10 * p.asm.j0.max(analytic.abs()), "{json} ω {om} ω̇ {omd}: {analytic} vs {stencil}");
+            // and τ_state = τ − J_eff ω̇ with that J_eff
+            let o = p.outputs(&q, &qd, om, omd, &mut s);
+            assert_eq!(o.j_eff.to_bits(), analytic.to_bits());
+            assert!((o.tau_state - (o.tau_hub - analytic * omd)).abs() <= 1e-12 * o.tau_hub.abs().max(1.0));
+        }
+    }
+}
