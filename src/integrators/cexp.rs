@@ -43,8 +43,9 @@
 //! whose length is matched within a few ulp of t.
 //!
 //! **Cost.** A rebuild is `2 + K` exponentials (sizes dim+1 and
-//! 4(dim+1)); a step is `5K + 2` matrix–vector products with `K` the
-//! number of non-zero `B_k`, k ≥ 1. Worth it when the coefficients change slowly
+//! 4(dim+1)); a step is `5K + 2` matrix–vector products' worth of work with
+//! `K` the number of non-zero `B_k`, k ≥ 1, done as four products (the
+//! F, G, H blocks side by side). Worth it when the coefficients change slowly
 //! against the step (spin-ups over many periods, constant speed) — for the
 //! paper's scene one 1 ms doStep is one step. No allocation after the
 //! first call.
@@ -62,6 +63,10 @@ struct Cache {
     f: Vec<DMatrix<f64>>,
     g: Vec<DMatrix<f64>>,
     hq: Vec<DMatrix<f64>>,
+    /// [F_k G_k H_k …] and [F_k G_k …] over the active k, side by side: the
+    /// first- and second-order terms as one matrix–vector product each.
+    s1: DMatrix<f64>,
+    s2: DMatrix<f64>,
     valid: bool,
 }
 
@@ -104,6 +109,8 @@ pub struct CachedExp {
     w: DVector<f64>,
     v: DVector<f64>,
     second: DVector<f64>,
+    zz1: DVector<f64>,
+    zz2: DVector<f64>,
     u: Vec<DVector<f64>>,
     y_saved: Vec<f64>,
     /// Accepted steps in a row with a small error (to let h_max grow).
@@ -139,7 +146,7 @@ impl CachedExp {
             stats: Stats::default(),
             terms: Vec::new(),
             active: Vec::new(),
-            cache: Cache { h: 0.0, c_ref: Vec::new(), e: DMatrix::zeros(n, n), einv: DMatrix::zeros(n, n), f: Vec::new(), g: Vec::new(), hq: Vec::new(), valid: false },
+            cache: Cache { h: 0.0, c_ref: Vec::new(), e: DMatrix::zeros(n, n), einv: DMatrix::zeros(n, n), f: Vec::new(), g: Vec::new(), hq: Vec::new(), s1: DMatrix::zeros(0, 0), s2: DMatrix::zeros(0, 0), valid: false },
             pending: None,
             small: Expm::new(n),
             big: Expm::new(4 * n),
@@ -162,6 +169,8 @@ impl CachedExp {
             w: DVector::zeros(n),
             v: DVector::zeros(n),
             second: DVector::zeros(n),
+            zz1: DVector::zeros(0),
+            zz2: DVector::zeros(0),
             u: Vec::new(),
             y_saved: vec![0.0; dim],
             quiet: 0,
@@ -196,6 +205,11 @@ impl CachedExp {
         self.cache.f = (0..kk).map(|_| DMatrix::zeros(n, n)).collect();
         self.cache.g = (0..kk).map(|_| DMatrix::zeros(n, n)).collect();
         self.cache.hq = (0..kk).map(|_| DMatrix::zeros(n, n)).collect();
+        let na = self.active.len();
+        self.cache.s1 = DMatrix::zeros(n, 3 * na * n);
+        self.cache.s2 = DMatrix::zeros(n, 2 * na * n);
+        self.zz1 = DVector::zeros(3 * na * n);
+        self.zz2 = DVector::zeros(2 * na * n);
         self.cache.c_ref = vec![0.0; kk];
         self.c0 = vec![0.0; kk];
         self.c1 = vec![0.0; kk];
@@ -259,6 +273,13 @@ impl CachedExp {
             self.cache.g[k].copy_from(&self.ebig.view((0, 2 * n), (n, n)));
             self.cache.hq[k].copy_from(&self.ebig.view((0, 3 * n), (n, n)));
         }
+        for (j, &k) in self.active.iter().enumerate() {
+            self.cache.s1.view_mut((0, 3 * j * n), (n, n)).copy_from(&self.cache.f[k]);
+            self.cache.s1.view_mut((0, (3 * j + 1) * n), (n, n)).copy_from(&self.cache.g[k]);
+            self.cache.s1.view_mut((0, (3 * j + 2) * n), (n, n)).copy_from(&self.cache.hq[k]);
+            self.cache.s2.view_mut((0, 2 * j * n), (n, n)).copy_from(&self.cache.f[k]);
+            self.cache.s2.view_mut((0, (2 * j + 1) * n), (n, n)).copy_from(&self.cache.g[k]);
+        }
         self.cache.valid = true;
         Ok(())
     }
@@ -302,42 +323,51 @@ impl CachedExp {
         }
         self.z[n - 1] = 1.0;
         self.z1.gemv(1.0, &self.cache.e, &self.z, 0.0);
-        self.p.fill(0.0);
-        // the quadratic model's miss at σ = ¼, ¾ (a kink or faster change of
-        // the coefficients inside the step) times the size of its effect
-        let mut model_err = 0.0;
-        for &k in &self.active {
+        // P z = [F G H …] [a z; b z; d z; …]
+        for (j, &k) in self.active.iter().enumerate() {
             let a = self.c0[k] - self.cache.c_ref[k];
             let dmid = self.cm[k] - 0.5 * (self.c0[k] + self.c1[k]);
             let b = self.c1[k] - self.c0[k] + 4.0 * dmid;
             let d = -4.0 * dmid;
-            let model = |sg: f64| self.c0[k] + b * sg + d * sg * sg;
-            let miss = (self.cq1[k] - model(0.25)).abs().max((self.cq3[k] - model(0.75)).abs());
-            self.v.gemv(1.0, &self.cache.f[k], &self.z, 0.0);
-            self.p.axpy(a, &self.v, 1.0);
-            if miss > 0.0 {
-                model_err += miss * self.wnorm(&self.v, &self.z1);
+            for (m, coef) in [a, b, d].into_iter().enumerate() {
+                let off = (3 * j + m) * n;
+                for i in 0..n {
+                    self.zz1[off + i] = coef * self.z[i];
+                }
             }
-            self.v.gemv(1.0, &self.cache.g[k], &self.z, 0.0);
-            self.p.axpy(b, &self.v, 1.0);
-            if d != 0.0 {
-                self.v.gemv(1.0, &self.cache.hq[k], &self.z, 0.0);
-                self.p.axpy(d, &self.v, 1.0);
+        }
+        self.p.gemv(1.0, &self.cache.s1, &self.zz1, 0.0);
+        // the quadratic model's miss at σ = ¼, ¾ (a kink or faster change of
+        // the coefficients inside the step) times the size of its effect
+        let mut model_err = 0.0;
+        for &k in &self.active {
+            let dmid = self.cm[k] - 0.5 * (self.c0[k] + self.c1[k]);
+            let b = self.c1[k] - self.c0[k] + 4.0 * dmid;
+            let d = -4.0 * dmid;
+            let c0 = self.c0[k];
+            let model = |sg: f64| c0 + b * sg + d * sg * sg;
+            let miss = (self.cq1[k] - model(0.25)).abs().max((self.cq3[k] - model(0.75)).abs());
+            let scale = c0.abs() + self.c1[k].abs() + self.cm[k].abs();
+            if miss > 1e-12 * scale {
+                self.v.gemv(1.0, &self.cache.f[k], &self.z, 0.0);
+                model_err += miss * self.wnorm(&self.v, &self.z1);
             }
         }
         // second order ½ P E⁻¹ P z (P with the secant of δc: the curvature
         // enters at third order)
         self.w.gemv(1.0, &self.cache.einv, &self.p, 0.0);
         self.z1 += &self.p;
-        self.second.fill(0.0);
-        for &k in &self.active {
+        for (j, &k) in self.active.iter().enumerate() {
             let a = self.c0[k] - self.cache.c_ref[k];
             let b = self.c1[k] - self.c0[k];
-            self.v.gemv(1.0, &self.cache.f[k], &self.w, 0.0);
-            self.second.axpy(0.5 * a, &self.v, 1.0);
-            self.v.gemv(1.0, &self.cache.g[k], &self.w, 0.0);
-            self.second.axpy(0.5 * b, &self.v, 1.0);
+            for (m, coef) in [0.5 * a, 0.5 * b].into_iter().enumerate() {
+                let off = (2 * j + m) * n;
+                for i in 0..n {
+                    self.zz2[off + i] = coef * self.w[i];
+                }
+            }
         }
+        self.second.gemv(1.0, &self.cache.s2, &self.zz2, 0.0);
         self.z1 += &self.second;
         self.wnorm(&self.second, &self.z1) + model_err
     }
