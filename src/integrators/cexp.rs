@@ -59,12 +59,12 @@ struct Cache {
     h: f64,
     c_ref: Vec<f64>,
     e: DMatrix<f64>,
-    einv: DMatrix<f64>,
     f: Vec<DMatrix<f64>>,
     g: Vec<DMatrix<f64>>,
     hq: Vec<DMatrix<f64>>,
-    /// [F_k G_k H_k …] and [F_k G_k …] over the active k, side by side: the
-    /// first- and second-order terms as one matrix–vector product each.
+    /// [F_k G_k H_k …] over the active k and [W_kl …] over the active pairs,
+    /// side by side: the first- and second-order terms as one
+    /// matrix–vector product each.
     s1: DMatrix<f64>,
     s2: DMatrix<f64>,
     valid: bool,
@@ -87,6 +87,10 @@ pub struct CachedExp {
     pending: Option<(f64, Vec<f64>)>,
     small: Expm,
     big: Expm,
+    mid: Expm,
+    mmid: DMatrix<f64>,
+    emid: DMatrix<f64>,
+    d_mid: Vec<f64>,
     mbig: DMatrix<f64>,
     ebig: DMatrix<f64>,
     mtmp: DMatrix<f64>,
@@ -106,7 +110,6 @@ pub struct CachedExp {
     z: DVector<f64>,
     z1: DVector<f64>,
     p: DVector<f64>,
-    w: DVector<f64>,
     v: DVector<f64>,
     second: DVector<f64>,
     zz1: DVector<f64>,
@@ -146,10 +149,14 @@ impl CachedExp {
             stats: Stats::default(),
             terms: Vec::new(),
             active: Vec::new(),
-            cache: Cache { h: 0.0, c_ref: Vec::new(), e: DMatrix::zeros(n, n), einv: DMatrix::zeros(n, n), f: Vec::new(), g: Vec::new(), hq: Vec::new(), s1: DMatrix::zeros(0, 0), s2: DMatrix::zeros(0, 0), valid: false },
+            cache: Cache { h: 0.0, c_ref: Vec::new(), e: DMatrix::zeros(n, n), f: Vec::new(), g: Vec::new(), hq: Vec::new(), s1: DMatrix::zeros(0, 0), s2: DMatrix::zeros(0, 0), valid: false },
             pending: None,
             small: Expm::new(n),
             big: Expm::new(4 * n),
+            mid: Expm::new(3 * n),
+            mmid: DMatrix::zeros(3 * n, 3 * n),
+            emid: DMatrix::zeros(3 * n, 3 * n),
+            d_mid: vec![1.0; 3 * n],
             mbig: DMatrix::zeros(4 * n, 4 * n),
             ebig: DMatrix::zeros(4 * n, 4 * n),
             mtmp: DMatrix::zeros(n, n),
@@ -166,7 +173,6 @@ impl CachedExp {
             z: DVector::zeros(n),
             z1: DVector::zeros(n),
             p: DVector::zeros(n),
-            w: DVector::zeros(n),
             v: DVector::zeros(n),
             second: DVector::zeros(n),
             zz1: DVector::zeros(0),
@@ -207,9 +213,9 @@ impl CachedExp {
         self.cache.hq = (0..kk).map(|_| DMatrix::zeros(n, n)).collect();
         let na = self.active.len();
         self.cache.s1 = DMatrix::zeros(n, 3 * na * n);
-        self.cache.s2 = DMatrix::zeros(n, 2 * na * n);
+        self.cache.s2 = DMatrix::zeros(n, na * na * n);
         self.zz1 = DVector::zeros(3 * na * n);
-        self.zz2 = DVector::zeros(2 * na * n);
+        self.zz2 = DVector::zeros(na * na * n);
         self.cache.c_ref = vec![0.0; kk];
         self.c0 = vec![0.0; kk];
         self.c1 = vec![0.0; kk];
@@ -250,11 +256,6 @@ impl CachedExp {
             return Err(bad);
         }
         self.rho = super::expm::one_norm(&self.msc) / h;
-        self.msc.copy_from(&self.mtmp);
-        self.msc.neg_mut();
-        if !exp_balanced(&mut self.small, &mut self.msc, &mut self.cache.einv, &mut self.d_small) {
-            return Err(bad);
-        }
         for &k in &self.active {
             // [[hÃ, hB, 0, 0], [0, hÃ, I, 0], [0, 0, hÃ, 2I], [0, 0, 0, hÃ]]
             self.mbig.fill(0.0);
@@ -277,8 +278,24 @@ impl CachedExp {
             self.cache.s1.view_mut((0, 3 * j * n), (n, n)).copy_from(&self.cache.f[k]);
             self.cache.s1.view_mut((0, (3 * j + 1) * n), (n, n)).copy_from(&self.cache.g[k]);
             self.cache.s1.view_mut((0, (3 * j + 2) * n), (n, n)).copy_from(&self.cache.hq[k]);
-            self.cache.s2.view_mut((0, 2 * j * n), (n, n)).copy_from(&self.cache.f[k]);
-            self.cache.s2.view_mut((0, (2 * j + 1) * n), (n, n)).copy_from(&self.cache.g[k]);
+        }
+        // W_kl = ∫∫_{r<s} e^{(h−s)Ã} B_k e^{(s−r)Ã} B_l e^{rÃ}: block (1,3) of
+        // exp([[hÃ, hB_k, 0], [0, hÃ, hB_l], [0, 0, hÃ]])
+        let na = self.active.len();
+        for j1 in 0..na {
+            for j2 in 0..na {
+                let (k, l) = (self.active[j1], self.active[j2]);
+                self.mmid.fill(0.0);
+                for blk in 0..3 {
+                    self.mmid.view_mut((blk * n, blk * n), (n, n)).copy_from(&self.mtmp);
+                }
+                self.mmid.view_mut((0, n), (n, n)).zip_apply(&self.terms[k], |x, y| *x = h * y);
+                self.mmid.view_mut((n, 2 * n), (n, n)).zip_apply(&self.terms[l], |x, y| *x = h * y);
+                if !exp_balanced(&mut self.mid, &mut self.mmid, &mut self.emid, &mut self.d_mid) {
+                    return Err(bad);
+                }
+                self.cache.s2.view_mut((0, (j1 * na + j2) * n), (n, n)).copy_from(&self.emid.view((0, 2 * n), (n, n)));
+            }
         }
         self.cache.valid = true;
         Ok(())
@@ -300,6 +317,33 @@ impl CachedExp {
         let rebuild = (7.0 + 210.0 * k) * n * n * n;
         let margin = 2.0 * rival_rate * h - step;
         margin > 0.0 && (self.since_rebuild.max(1) as f64) * margin >= rebuild
+    }
+
+    /// ρ from the balanced h Ã(c = cm) without an exponential.
+    fn estimate_rho(&mut self, h: f64) {
+        self.mtmp.fill(0.0);
+        for (k, b) in self.terms.iter().enumerate() {
+            let ck = h * self.cm[k];
+            if ck != 0.0 {
+                self.mtmp.zip_apply(b, |x, y| *x += ck * y);
+            }
+        }
+        self.msc.copy_from(&self.mtmp);
+        super::magnus::balance(&mut self.msc, &mut self.d_small);
+        self.rho = super::expm::one_norm(&self.msc) / h;
+    }
+
+    /// Whether one step of length h, however long the cache lasts, is
+    /// cheaper than twice the rival's cost over h (false: the rival wins
+    /// even without rebuilds).
+    fn step_affordable(&self, h: f64) -> bool {
+        let rival_rate = self.rival_per_rho * self.rho;
+        if rival_rate <= 0.0 {
+            return true;
+        }
+        let n = (self.dim + 1) as f64;
+        let k = self.active.len().max(1) as f64;
+        2.0 * rival_rate * h > (5.0 * k + 2.0) * n * n
     }
 
     /// Weighted RMS norm of v (first dim components) with weights from y0, y1.
@@ -353,17 +397,23 @@ impl CachedExp {
                 model_err += miss * self.wnorm(&self.v, &self.z1);
             }
         }
-        // second order ½ P E⁻¹ P z (P with the secant of δc: the curvature
-        // enters at third order)
-        self.w.gemv(1.0, &self.cache.einv, &self.p, 0.0);
+        // second order Σ m_k m_l W_kl z, with δc_k at its mean over the step
+        // (m = a + b/2 + d/3; the variation inside the step enters at the
+        // next order)
         self.z1 += &self.p;
-        for (j, &k) in self.active.iter().enumerate() {
-            let a = self.c0[k] - self.cache.c_ref[k];
-            let b = self.c1[k] - self.c0[k];
-            for (m, coef) in [0.5 * a, 0.5 * b].into_iter().enumerate() {
-                let off = (2 * j + m) * n;
+        let na = self.active.len();
+        for j1 in 0..na {
+            let k = self.active[j1];
+            let dmid = self.cm[k] - 0.5 * (self.c0[k] + self.c1[k]);
+            let mk = self.c0[k] - self.cache.c_ref[k] + 0.5 * (self.c1[k] - self.c0[k] + 4.0 * dmid) - 4.0 * dmid / 3.0;
+            for j2 in 0..na {
+                let l = self.active[j2];
+                let dmid = self.cm[l] - 0.5 * (self.c0[l] + self.c1[l]);
+                let ml = self.c0[l] - self.cache.c_ref[l] + 0.5 * (self.c1[l] - self.c0[l] + 4.0 * dmid) - 4.0 * dmid / 3.0;
+                let off = (j1 * na + j2) * n;
+                let coef = mk * ml;
                 for i in 0..n {
-                    self.zz2[off + i] = coef * self.w[i];
+                    self.zz2[off + i] = coef * self.z[i];
                 }
             }
         }
@@ -471,7 +521,14 @@ impl CachedExp {
             self.stats.rhs_evaluations += 4;
             let fresh_here = |me: &Self| me.cache.valid && me.cache.h == h && (0..k).all(|j| me.cache.c_ref[j] == me.cm[j]);
             if !(self.cache.valid && self.cache.h == h) {
-                if self.cache.valid && !self.rebuild_affordable(h) {
+                // with a rival: not even a first cache when one step of this
+                // length costs more than the rival's stretch (ρ from the
+                // balanced matrix, no exponential needed)
+                if self.rival_per_rho > 0.0 && self.rho == 0.0 {
+                    self.estimate_rho(h);
+                }
+                let first = !self.cache.valid;
+                if (first && !self.step_affordable(h)) || (!first && !self.rebuild_affordable(h)) {
                     self.stopped_early = true;
                     return Ok(());
                 }
@@ -604,7 +661,7 @@ impl Integrator for CachedExp {
         self.run(sys, t_end, max_steps, t_first, dt, Some(observe))
     }
     /// [t, h_max, y…, accepted, rejected, rhs, quiet, steps since the
-    /// last rebuild, cache h (0: none), K, c^r…]: the cache is rebuilt from (h, c^r) after `restore`,
+    /// last rebuild, ρ, cache h (0: none), K, c^r…]: the cache is rebuilt from (h, c^r) after `restore`,
     /// bit-identically.
     fn save(&self) -> Vec<f64> {
         let mut v = vec![self.t, self.h_max];
@@ -614,6 +671,7 @@ impl Integrator for CachedExp {
         v.push(self.stats.rhs_evaluations as f64);
         v.push(self.quiet as f64);
         v.push(self.since_rebuild as f64);
+        v.push(self.rho);
         let (h, c): (f64, &[f64]) = match &self.pending {
             Some((h, c)) => (*h, c),
             None if self.cache.valid => (self.cache.h, &self.cache.c_ref),
@@ -626,14 +684,14 @@ impl Integrator for CachedExp {
     }
     fn restore(&mut self, data: &[f64]) -> Result<(), String> {
         let d = self.dim;
-        if data.len() < d + 9 {
-            return Err(format!("cached-exponential state has {} values, expected at least {}", data.len(), d + 9));
+        if data.len() < d + 10 {
+            return Err(format!("cached-exponential state has {} values, expected at least {}", data.len(), d + 10));
         }
         if data.iter().any(|v| !v.is_finite()) {
             return Err("cached-exponential state holds non-finite values".into());
         }
-        let nc = data[d + 8];
-        if !(0.0..=64.0).contains(&nc) || nc.fract() != 0.0 || data.len() != d + 9 + nc as usize {
+        let nc = data[d + 9];
+        if !(0.0..=64.0).contains(&nc) || nc.fract() != 0.0 || data.len() != d + 10 + nc as usize {
             return Err(format!("cached-exponential state: bad coefficient count {nc} for {} values", data.len()));
         }
         let quiet = data[d + 5];
@@ -644,7 +702,11 @@ impl Integrator for CachedExp {
         if !(0.0..9.0e15).contains(&since) || since.fract() != 0.0 {
             return Err(format!("cached-exponential state: bad step counter {since}"));
         }
-        let h = data[d + 7];
+        let rho = data[d + 7];
+        if !(rho >= 0.0) {
+            return Err(format!("cached-exponential state: bad rate estimate {rho}"));
+        }
+        let h = data[d + 8];
         if !(h >= 0.0) || (h > 0.0) != (nc > 0.0) {
             return Err(format!("cached-exponential state: cache length {h} with {nc} coefficients"));
         }
@@ -657,8 +719,9 @@ impl Integrator for CachedExp {
         self.c_t_time = f64::NAN;
         self.quiet = quiet as u32;
         self.since_rebuild = since as u64;
+        self.rho = rho;
         self.stopped_early = false;
-        self.pending = (h > 0.0).then(|| (h, data[d + 9..].to_vec()));
+        self.pending = (h > 0.0).then(|| (h, data[d + 10..].to_vec()));
         Ok(())
     }
 }
@@ -848,7 +911,7 @@ mod tests {
         let mut z = CachedExp::new(4, tol(1e-7));
         assert!(z.restore(&saved[..saved.len() - 1]).is_err());
         let mut bad = saved.clone();
-        bad[4 + 8] = 1e6;
+        bad[4 + 9] = 1e6;
         assert!(z.restore(&bad).is_err());
         bad = saved.clone();
         bad[3] = f64::NAN;
