@@ -303,7 +303,7 @@ impl CachedExp {
 
     /// Whether a rebuild now keeps this integrator at most twice as dear as
     /// the rival (cost model of [`super::LinearAuto`]: a step
-    /// `(5K+2) N²`, a rebuild `(7 + 210K) N³` — the exponentials' dense
+    /// `(5K+2) N²`, a rebuild `(7 + 210K + 90K²) N³` — the exponentials' dense
     /// products run ~3× faster per flop than matrix–vector products —
     /// against the rival's `rival_per_rho · ρ · h` per step).
     fn rebuild_affordable(&self, h: f64) -> bool {
@@ -314,7 +314,7 @@ impl CachedExp {
         let n = (self.dim + 1) as f64;
         let k = self.active.len().max(1) as f64;
         let step = (5.0 * k + 2.0) * n * n;
-        let rebuild = (7.0 + 210.0 * k) * n * n * n;
+        let rebuild = (7.0 + 210.0 * k + 90.0 * k * k) * n * n * n;
         let margin = 2.0 * rival_rate * h - step;
         margin > 0.0 && (self.since_rebuild.max(1) as f64) * margin >= rebuild
     }
