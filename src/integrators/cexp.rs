@@ -4,48 +4,50 @@
 //! the plate's `linear` and `stiffened` levels, where `c = (1, ω, ω², ω̇)`.
 //!
 //! **Step.** With a reference `Ã_r = Σ_k c_k^r B_k` and the deviations
-//! `δc_k(t₀ + s) ≈ a_k + b_k s/h` (secant over the step: `a_k = c_k(t₀) − c_k^r`,
-//! `b_k = c_k(t₀ + h) − c_k(t₀)`), one step of length h from `z₀ = [y₀; 1]`
-//! is the variation-of-constants (Dyson) expansion about the reference flow
-//! `E = exp(hÃ_r)` to second order:
+//! `δc_k(t₀ + σh) ≈ a_k + b_k σ + d_k σ²` (a quadratic through the values at
+//! t₀, t₀ + h/2, t₀ + h; `a_k = c_k(t₀) − c_k^r`; exact for the FMU's input
+//! model, ω linear and ω̇ constant in a step), one step of length h from
+//! `z₀ = [y₀; 1]` is the variation-of-constants (Dyson) expansion about the
+//! reference flow `E = exp(hÃ_r)` to second order:
 //!
 //! ```text
-//! P  = Σ_k a_k F_k + b_k G_k,
-//! F_k = ∫₀ʰ e^{(h−s)Ã_r} B_k e^{sÃ_r} ds,  G_k = ∫₀ʰ (s/h) e^{(h−s)Ã_r} B_k e^{sÃ_r} ds,
-//! z₁ = E z₀ + P z₀ + ½ P E⁻¹ P z₀.
+//! z₁ = E z₀ + Σ_k (a_k F_k + b_k G_k + d_k H_k) z₀ + Σ_kl m_k m_l W_kl z₀,
+//! F_k, G_k, H_k = ∫₀ʰ σ^{0,1,2} e^{(h−s)Ã_r} B_k e^{sÃ_r} ds   (σ = s/h),
+//! W_kl = ∫∫_{0<r<s<h} e^{(h−s)Ã_r} B_k e^{(s−r)Ã_r} B_l e^{rÃ_r} dr ds,
 //! ```
 //!
-//! The deviations are in fact modelled as quadratics through their values at
-//! t₀, t₀ + h/2, t₀ + h (`+ d_k H_k`, `H_k` with weight (s/h)²), which is
-//! exact for the FMU's input model (ω linear, ω̇ constant in a step).
-//! `E`, `E⁻¹`, `F_k`, `G_k`, `H_k` are computed once per (h, c^r) by Van
-//! Loan's block exponential: the blocks (1,2), (1,3), (1,4) of
-//! `exp([[hÃ_r, hB_k, 0, 0], [0, hÃ_r, I, 0], [0, 0, hÃ_r, 2I], [0, 0, 0, hÃ_r]])`
-//! are `F_k`, `G_k`, `H_k` (C. F. Van Loan, IEEE TAC 23, 1978). A step then costs a few
-//! matrix–vector products of size dim + 1, whatever the frequencies: the
-//! oscillation is propagated exactly by `E` and the method is stable for any
-//! h (no stability limit; the step is set by how far the coefficients move
-//! from the reference, not by the periods).
+//! with `m_k = a_k + b_k/2 + d_k/3` the mean deviation over the step. All
+//! the matrices are computed once per (h, c^r) by Van Loan's block
+//! exponentials (C. F. Van Loan, IEEE TAC 23, 1978): the blocks (1,2),
+//! (1,3), (1,4) of `exp([[hÃ_r, hB_k, 0, 0], [0, hÃ_r, I, 0], [0, 0, hÃ_r, 2I], [0, 0, 0, hÃ_r]])`
+//! are `F_k`, `G_k`, `H_k`, and the block (1,3) of
+//! `exp([[hÃ_r, hB_k, 0], [0, hÃ_r, hB_l], [0, 0, hÃ_r]])` is `W_kl`. A step
+//! then costs a few matrix–vector products of size dim + 1, whatever the
+//! frequencies: the oscillation is propagated exactly by `E` and the method
+//! is stable for any h (no stability limit; the step is set by how far the
+//! coefficients move from the reference, not by the periods).
 //!
-//! **Accuracy and control.** The last term is the exact second-order term
-//! when the `δA` commute with `Ã_r`; the commutator part, the terms of
-//! third order in `δc` and cubic variations of `δc_k` inside a step are
-//! neglected. The local error estimate is the size of the second-order
-//! term (weighted RMS norm, weights `atol + rtol · max(|y₀|, |y₁|)`): the
-//! neglected commutator part is of the same order; plus the miss of the
-//! quadratic coefficient model at t₀ + h/4 and t₀ + 3h/4 times ‖F_k z₀‖,
-//! which catches kinks of the hub motion inside a step (a table profile):
-//! the step is halved until the kink is resolved (costly: a rebuild per
-//! length; `auto` hands such stretches to DOP853). A rejected step first rebuilds the
+//! **Accuracy and control.** Neglected: third order in `δc`, and the
+//! variation of `δc` inside the step in the second-order term. The local
+//! error estimate is the size of the second-order term (weighted RMS norm,
+//! weights `atol + rtol · max(|y₀|, |y₁|)`; pessimistic, the term itself is
+//! kept), plus the miss of the quadratic coefficient model at t₀ + h/4 and
+//! t₀ + 3h/4 times ‖F_k z₀‖, which catches kinks of the hub motion inside a
+//! step (a table profile): the step is halved until the kink is resolved
+//! (costly: a rebuild per length; `auto` hands such stretches to DOP853).
+//! (An earlier version used `½ P E⁻¹ P z₀`, the commuting part of the
+//! second-order term only; for a stiffness perturbation, nilpotent in
+//! [q; q̇], that part vanishes while the true term does not, and errors were
+//! 1000× the tolerance.) A rejected step first rebuilds the
 //! cache about the step's midpoint (the reference has drifted), then halves
 //! h. The step lands on the requested times (and observation points), so no
 //! dense output is needed; steps of (nearly) equal length reuse the cache,
 //! whose length is matched within a few ulp of t.
 //!
-//! **Cost.** A rebuild is `2 + K` exponentials (sizes dim+1 and
-//! 4(dim+1)); a step is `5K + 2` matrix–vector products' worth of work with
-//! `K` the number of non-zero `B_k`, k ≥ 1, done as four products (the
-//! F, G, H blocks side by side). Worth it when the coefficients change slowly
+//! **Cost.** A rebuild is `1 + K + K²` exponentials (sizes dim+1, 4(dim+1),
+//! 3(dim+1)); a step is `K² + 3K + 1` matrix–vector products' worth of work
+//! with `K` the number of non-zero `B_k`, k ≥ 1, done as three products (the
+//! blocks side by side). Worth it when the coefficients change slowly
 //! against the step (spin-ups over many periods, constant speed) — for the
 //! paper's scene one 1 ms doStep is one step. No allocation after the
 //! first call.
