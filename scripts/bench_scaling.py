@@ -19,7 +19,7 @@ polluted by J_eff, the energies or the CSV of every coordinate):
   so cost per simulated second is one cached exponential plus O(n²) per step.
 * auto at the stiffened level (the cached exponential, `cexp`; at constant
   speed it keeps it): one O(n³) exponential set-up per run, then O(n²) per
-  1 ms output step; measured as the difference of runs over 1 s and 2 s
+  1 ms output step; measured as the difference of runs over 1 s and 6 s
   (cost of running on, per simulated second; "per rhs" is then per
   coefficient evaluation) with the set-up reported apart.
 
@@ -83,17 +83,18 @@ def one(cfg: dict, t_end: float, work: Path, repeats: int, dt_out: float | None 
 def one_marginal(cfg: dict, t_end: float, work: Path, repeats: int) -> dict | None:
     """The cached exponential (auto at a linear level, constant speed): one
     exponential set up front (O(n³), once per run), then O(n²) per 1 ms
-    output step. Runs over t_end and 2 t_end with 1 ms outputs; the
-    difference per simulated second is the cost of running on, the rest the
-    one-off set-up (both reported)."""
+    output step. Runs over t_end and 6 t_end with 1 ms outputs; the
+    difference per simulated second (over 5 t_end, so that the running cost
+    is not lost in the noise of the set-up) is the cost of running on, the
+    rest the one-off set-up (both reported)."""
     a = one(cfg, t_end, work, repeats, dt_out=1e-3)
-    b = one(cfg, 2 * t_end, work, repeats, dt_out=1e-3)
+    b = one(cfg, 6 * t_end, work, repeats, dt_out=1e-3)
     if a is None or b is None:
         return None
-    per_sim = max(b["run_s"] - a["run_s"], 1e-12) / t_end
+    per_sim = max(b["run_s"] - a["run_s"], 1e-12) / (5 * t_end)
     d_rhs = max(b["rhs"] - a["rhs"], 1)
     return {"run_s": b["run_s"], "steps": b["steps"], "rhs": b["rhs"], "points": b["points"],
-            "per_rhs_s": max(b["run_s"] - a["run_s"], 1e-12) / d_rhs, "per_sim_s": per_sim,
+            "per_rhs_s": max(b["run_s"] - a["run_s"], 1e-12) / d_rhs, "per_sim_s": per_sim, "steps_diff": b["steps"] - a["steps"],
             "setup_s": max(a["run_s"] - per_sim * t_end, 0.0), "marginal": True}
 
 
@@ -202,7 +203,7 @@ def main(argv=None) -> int:
     for key, f in fits.items():
         lines.append(f"| {key} | {f['per_rhs_vs_n']:.2f} | {f['per_rhs_vs_n_Nq']:.2f} | {f['per_sim_s_vs_n']:.2f} |")
     lines += ["", "stiffened/auto (the cached exponential at constant speed): s per simulated s is the cost of running on "
-              "(difference of a 2 s and a 1 s run with 1 ms outputs), µs per rhs is per coefficient evaluation, and the "
+              "(difference of a 6 s and a 1 s run with 1 ms outputs, per simulated second of the difference), µs per rhs is per coefficient evaluation, and the "
               "one-off exponential set-up of a run is the last column.", "",
               "| series | n | N_q | µs per rhs | s per simulated s | steps | one-off set-up (s) |", "|---|---|---|---|---|---|---|"]
     for key, rows in results.items():

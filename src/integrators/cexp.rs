@@ -63,7 +63,6 @@ struct Cache {
     e: DMatrix<f64>,
     f: Vec<DMatrix<f64>>,
     g: Vec<DMatrix<f64>>,
-    hq: Vec<DMatrix<f64>>,
     /// [F_k G_k H_k …] over the active k and [W_kl …] over the active pairs,
     /// side by side: the first- and second-order terms as one
     /// matrix–vector product each.
@@ -88,17 +87,13 @@ pub struct CachedExp {
     /// A cache to rebuild bit-identically after `restore` (h, c^r).
     pending: Option<(f64, Vec<f64>)>,
     small: Expm,
-    big: Expm,
     mid: Expm,
     mmid: DMatrix<f64>,
     emid: DMatrix<f64>,
     d_mid: Vec<f64>,
-    mbig: DMatrix<f64>,
-    ebig: DMatrix<f64>,
     mtmp: DMatrix<f64>,
     msc: DMatrix<f64>,
     d_small: Vec<f64>,
-    d_big: Vec<f64>,
     c0: Vec<f64>,
     c1: Vec<f64>,
     cm: Vec<f64>,
@@ -151,20 +146,16 @@ impl CachedExp {
             stats: Stats::default(),
             terms: Vec::new(),
             active: Vec::new(),
-            cache: Cache { h: 0.0, c_ref: Vec::new(), e: DMatrix::zeros(n, n), f: Vec::new(), g: Vec::new(), hq: Vec::new(), s1: DMatrix::zeros(0, 0), s2: DMatrix::zeros(0, 0), valid: false },
+            cache: Cache { h: 0.0, c_ref: Vec::new(), e: DMatrix::zeros(n, n), f: Vec::new(), g: Vec::new(), s1: DMatrix::zeros(0, 0), s2: DMatrix::zeros(0, 0), valid: false },
             pending: None,
             small: Expm::new(n),
-            big: Expm::new(4 * n),
             mid: Expm::new(3 * n),
             mmid: DMatrix::zeros(3 * n, 3 * n),
             emid: DMatrix::zeros(3 * n, 3 * n),
             d_mid: vec![1.0; 3 * n],
-            mbig: DMatrix::zeros(4 * n, 4 * n),
-            ebig: DMatrix::zeros(4 * n, 4 * n),
             mtmp: DMatrix::zeros(n, n),
             msc: DMatrix::zeros(n, n),
             d_small: vec![1.0; n],
-            d_big: vec![1.0; 4 * n],
             c0: Vec::new(),
             c1: Vec::new(),
             cm: Vec::new(),
@@ -212,12 +203,11 @@ impl CachedExp {
         self.active = (1..kk).filter(|&k| self.terms[k].iter().any(|&x| x != 0.0)).collect();
         self.cache.f = (0..kk).map(|_| DMatrix::zeros(n, n)).collect();
         self.cache.g = (0..kk).map(|_| DMatrix::zeros(n, n)).collect();
-        self.cache.hq = (0..kk).map(|_| DMatrix::zeros(n, n)).collect();
         let na = self.active.len();
-        self.cache.s1 = DMatrix::zeros(n, 3 * na * n);
-        self.cache.s2 = DMatrix::zeros(n, na * na * n);
-        self.zz1 = DVector::zeros(3 * na * n);
-        self.zz2 = DVector::zeros(na * na * n);
+        self.cache.s1 = DMatrix::zeros(n, 2 * na * n);
+        self.cache.s2 = DMatrix::zeros(n, na * (na + 1) / 2 * n);
+        self.zz1 = DVector::zeros(2 * na * n);
+        self.zz2 = DVector::zeros(na * (na + 1) / 2 * n);
         self.cache.c_ref = vec![0.0; kk];
         self.c0 = vec![0.0; kk];
         self.c1 = vec![0.0; kk];
@@ -258,54 +248,83 @@ impl CachedExp {
             return Err(bad);
         }
         self.rho = super::expm::one_norm(&self.msc) / h;
-        for &k in &self.active {
-            // [[hÃ, hB, 0, 0], [0, hÃ, I, 0], [0, 0, hÃ, 2I], [0, 0, 0, hÃ]]
-            self.mbig.fill(0.0);
-            for blk in 0..4 {
-                self.mbig.view_mut((blk * n, blk * n), (n, n)).copy_from(&self.mtmp);
-            }
-            self.mbig.view_mut((0, n), (n, n)).zip_apply(&self.terms[k], |x, y| *x = h * y);
-            for i in 0..n {
-                self.mbig[(n + i, 2 * n + i)] = 1.0;
-                self.mbig[(2 * n + i, 3 * n + i)] = 2.0;
-            }
-            if !exp_balanced(&mut self.big, &mut self.mbig, &mut self.ebig, &mut self.d_big) {
+        let na = self.active.len();
+        for j in 0..na {
+            let k = self.active[j];
+            // [[hÃ, hB, 0], [0, hÃ, I], [0, 0, hÃ]]: blocks (1,2), (1,3) = F, G
+            self.fill_mid(h, k, None);
+            if !exp_balanced(&mut self.mid, &mut self.mmid, &mut self.emid, &mut self.d_mid) {
                 return Err(bad);
             }
-            self.cache.f[k].copy_from(&self.ebig.view((0, n), (n, n)));
-            self.cache.g[k].copy_from(&self.ebig.view((0, 2 * n), (n, n)));
-            self.cache.hq[k].copy_from(&self.ebig.view((0, 3 * n), (n, n)));
-        }
-        for (j, &k) in self.active.iter().enumerate() {
-            self.cache.s1.view_mut((0, 3 * j * n), (n, n)).copy_from(&self.cache.f[k]);
-            self.cache.s1.view_mut((0, (3 * j + 1) * n), (n, n)).copy_from(&self.cache.g[k]);
-            self.cache.s1.view_mut((0, (3 * j + 2) * n), (n, n)).copy_from(&self.cache.hq[k]);
+            self.cache.f[k].copy_from(&self.emid.view((0, n), (n, n)));
+            self.cache.g[k].copy_from(&self.emid.view((0, 2 * n), (n, n)));
+            self.cache.s1.view_mut((0, 2 * j * n), (n, n)).copy_from(&self.cache.f[k]);
+            self.cache.s1.view_mut((0, (2 * j + 1) * n), (n, n)).copy_from(&self.cache.g[k]);
         }
         // W_kl = ∫∫_{r<s} e^{(h−s)Ã} B_k e^{(s−r)Ã} B_l e^{rÃ}: block (1,3) of
-        // exp([[hÃ, hB_k, 0], [0, hÃ, hB_l], [0, 0, hÃ]])
-        let na = self.active.len();
+        // exp([[hÃ, hB_k, 0], [0, hÃ, hB_l], [0, 0, hÃ]]). The second-order term
+        // needs W_kk and W_kl + W_lk only, the latter from the exponential
+        // with B = B_k + B_l (minus W_kk and W_ll).
         for j1 in 0..na {
-            for j2 in 0..na {
+            let k = self.active[j1];
+            self.fill_mid(h, k, Some(k));
+            if !exp_balanced(&mut self.mid, &mut self.mmid, &mut self.emid, &mut self.d_mid) {
+                return Err(bad);
+            }
+            let b = pair_index(na, j1, j1);
+            self.cache.s2.view_mut((0, b * n), (n, n)).copy_from(&self.emid.view((0, 2 * n), (n, n)));
+        }
+        for j1 in 0..na {
+            for j2 in j1 + 1..na {
                 let (k, l) = (self.active[j1], self.active[j2]);
-                self.mmid.fill(0.0);
-                for blk in 0..3 {
-                    self.mmid.view_mut((blk * n, blk * n), (n, n)).copy_from(&self.mtmp);
-                }
-                self.mmid.view_mut((0, n), (n, n)).zip_apply(&self.terms[k], |x, y| *x = h * y);
-                self.mmid.view_mut((n, 2 * n), (n, n)).zip_apply(&self.terms[l], |x, y| *x = h * y);
+                self.fill_mid(h, k, Some(l));
                 if !exp_balanced(&mut self.mid, &mut self.mmid, &mut self.emid, &mut self.d_mid) {
                     return Err(bad);
                 }
-                self.cache.s2.view_mut((0, (j1 * na + j2) * n), (n, n)).copy_from(&self.emid.view((0, 2 * n), (n, n)));
+                let (b, bk, bl) = (pair_index(na, j1, j2), pair_index(na, j1, j1), pair_index(na, j2, j2));
+                for c in 0..n {
+                    for r in 0..n {
+                        self.cache.s2[(r, b * n + c)] = self.emid[(r, 2 * n + c)] - self.cache.s2[(r, bk * n + c)] - self.cache.s2[(r, bl * n + c)];
+                    }
+                }
             }
         }
         self.cache.valid = true;
         Ok(())
     }
 
+    /// mmid = [[hÃ, hB_k, 0], [0, hÃ, X], [0, 0, hÃ]] with X = I (second
+    /// = None) or h(B_k + B_l) in both upper blocks (Some(l), l ≠ k) or hB_k
+    /// (Some(k)). hÃ must be in mtmp.
+    fn fill_mid(&mut self, h: f64, k: usize, second: Option<usize>) {
+        let n = self.dim + 1;
+        self.mmid.fill(0.0);
+        for blk in 0..3 {
+            self.mmid.view_mut((blk * n, blk * n), (n, n)).copy_from(&self.mtmp);
+        }
+        match second {
+            None => {
+                self.mmid.view_mut((0, n), (n, n)).zip_apply(&self.terms[k], |x, y| *x = h * y);
+                for i in 0..n {
+                    self.mmid[(n + i, 2 * n + i)] = 1.0;
+                }
+            }
+            Some(l) => {
+                for (r0, c0) in [(0, n), (n, 2 * n)] {
+                    for c in 0..n {
+                        for r in 0..n {
+                            let v = if l == k { self.terms[k][(r, c)] } else { self.terms[k][(r, c)] + self.terms[l][(r, c)] };
+                            self.mmid[(r0 + r, c0 + c)] = h * v;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     /// Whether a rebuild now keeps this integrator at most twice as dear as
     /// the rival (cost model of [`super::LinearAuto`]: a step
-    /// `(5K+2) N²`, a rebuild `(7 + 210K + 90K²) N³` — the exponentials' dense
+    /// `(2K + K(K+1)/2 + 1) N²`, a rebuild `(7 + 90K + 45K(K+1)) N³` — the exponentials' dense
     /// products run ~3× faster per flop than matrix–vector products —
     /// against the rival's `rival_per_rho · ρ · h` per step).
     fn rebuild_affordable(&self, h: f64) -> bool {
@@ -315,8 +334,8 @@ impl CachedExp {
         }
         let n = (self.dim + 1) as f64;
         let k = self.active.len().max(1) as f64;
-        let step = (5.0 * k + 2.0) * n * n;
-        let rebuild = (7.0 + 210.0 * k + 90.0 * k * k) * n * n * n;
+        let step = (2.0 * k + 0.5 * k * (k + 1.0) + 1.0) * n * n;
+        let rebuild = (7.0 + 90.0 * k + 45.0 * k * (k + 1.0)) * n * n * n;
         let margin = 2.0 * rival_rate * h - step;
         margin > 0.0 && (self.since_rebuild.max(1) as f64) * margin >= rebuild
     }
@@ -345,7 +364,13 @@ impl CachedExp {
         }
         let n = (self.dim + 1) as f64;
         let k = self.active.len().max(1) as f64;
-        2.0 * rival_rate * h > (5.0 * k + 2.0) * n * n
+        2.0 * rival_rate * h > (2.0 * k + 0.5 * k * (k + 1.0) + 1.0) * n * n
+    }
+
+    /// Mean of δc_k over the step (c0, c1, cm set).
+    fn mean_dev(&self, k: usize) -> f64 {
+        let dmid = self.cm[k] - 0.5 * (self.c0[k] + self.c1[k]);
+        self.c0[k] - self.cache.c_ref[k] + (2.0 / 3.0) * dmid + 0.5 * (self.c1[k] - self.c0[k])
     }
 
     /// Weighted RMS norm of v (first dim components) with weights from y0, y1.
@@ -369,51 +394,45 @@ impl CachedExp {
         }
         self.z[n - 1] = 1.0;
         self.z1.gemv(1.0, &self.cache.e, &self.z, 0.0);
-        // P z = [F G H …] [a z; b z; d z; …]
+        // δc_k(t₀ + σh) ≈ α + βσ, the L2 projection on linear functions of
+        // the quadratic through c(t₀), c(t₀ + h/2), c(t₀ + h): β = the secant,
+        // α = c(t₀) − c^r + ⅔ (c_mid − secant mid); same mean and first moment
+        // P z = [F G …] [α z; β z; …]
         for (j, &k) in self.active.iter().enumerate() {
-            let a = self.c0[k] - self.cache.c_ref[k];
             let dmid = self.cm[k] - 0.5 * (self.c0[k] + self.c1[k]);
-            let b = self.c1[k] - self.c0[k] + 4.0 * dmid;
-            let d = -4.0 * dmid;
-            for (m, coef) in [a, b, d].into_iter().enumerate() {
-                let off = (3 * j + m) * n;
+            let a = self.c0[k] - self.cache.c_ref[k] + (2.0 / 3.0) * dmid;
+            let b = self.c1[k] - self.c0[k];
+            for (m, coef) in [a, b].into_iter().enumerate() {
+                let off = (2 * j + m) * n;
                 for i in 0..n {
                     self.zz1[off + i] = coef * self.z[i];
                 }
             }
         }
         self.p.gemv(1.0, &self.cache.s1, &self.zz1, 0.0);
-        // the quadratic model's miss at σ = ¼, ¾ (a kink or faster change of
-        // the coefficients inside the step) times the size of its effect
+        // the linear model's miss at σ = ¼, ¾ (curvature, a kink or faster
+        // change of the coefficients inside the step) times the size of its
+        // effect
         let mut model_err = 0.0;
         for &k in &self.active {
             let dmid = self.cm[k] - 0.5 * (self.c0[k] + self.c1[k]);
-            let b = self.c1[k] - self.c0[k] + 4.0 * dmid;
-            let d = -4.0 * dmid;
-            let c0 = self.c0[k];
-            let model = |sg: f64| c0 + b * sg + d * sg * sg;
-            let miss = (self.cq1[k] - model(0.25)).abs().max((self.cq3[k] - model(0.75)).abs());
-            let scale = c0.abs() + self.c1[k].abs() + self.cm[k].abs();
+            let base = self.c0[k] + (2.0 / 3.0) * dmid;
+            let b = self.c1[k] - self.c0[k];
+            let miss = (self.cq1[k] - (base + 0.25 * b)).abs().max((self.cq3[k] - (base + 0.75 * b)).abs());
+            let scale = self.c0[k].abs() + self.c1[k].abs() + self.cm[k].abs();
             if miss > 1e-12 * scale {
                 self.v.gemv(1.0, &self.cache.f[k], &self.z, 0.0);
                 model_err += miss * self.wnorm(&self.v, &self.z1);
             }
         }
-        // second order Σ m_k m_l W_kl z, with δc_k at its mean over the step
-        // (m = a + b/2 + d/3; the variation inside the step enters at the
-        // next order)
+        // second order Σ_kl m_k m_l W_kl z with δc at its mean m = α + β/2
         self.z1 += &self.p;
         let na = self.active.len();
         for j1 in 0..na {
-            let k = self.active[j1];
-            let dmid = self.cm[k] - 0.5 * (self.c0[k] + self.c1[k]);
-            let mk = self.c0[k] - self.cache.c_ref[k] + 0.5 * (self.c1[k] - self.c0[k] + 4.0 * dmid) - 4.0 * dmid / 3.0;
-            for j2 in 0..na {
-                let l = self.active[j2];
-                let dmid = self.cm[l] - 0.5 * (self.c0[l] + self.c1[l]);
-                let ml = self.c0[l] - self.cache.c_ref[l] + 0.5 * (self.c1[l] - self.c0[l] + 4.0 * dmid) - 4.0 * dmid / 3.0;
-                let off = (j1 * na + j2) * n;
-                let coef = mk * ml;
+            let mk = self.mean_dev(self.active[j1]);
+            for j2 in j1..na {
+                let coef = mk * self.mean_dev(self.active[j2]);
+                let off = pair_index(na, j1, j2) * n;
                 for i in 0..n {
                     self.zz2[off + i] = coef * self.z[i];
                 }
@@ -595,6 +614,11 @@ impl CachedExp {
         }
         Ok(())
     }
+}
+
+/// Index of the pair (j1 ≤ j2) among na active terms, row by row.
+fn pair_index(na: usize, j1: usize, j2: usize) -> usize {
+    j1 * na - j1 * (j1 + 1) / 2 + j2
 }
 
 /// out = exp(m) through diagonal balancing by powers of two (exact); `m` is
