@@ -171,8 +171,8 @@ def main(argv=None) -> int:
          f"| fmpy.simulate_fmu per step, paper FMU (6 outputs recorded) | {med['fmpy_paper'] * 1e6:.1f} |",
          f"| **fmpy's own overhead per step** (fmpy total − time inside the FMU's calls) | **{overhead * 1e6:.1f}** |",
          f"| fmpy.simulate_fmu per step, rigid FMU (3 outputs; a lower bound of fmpy's overhead) | {med['fmpy_rigid'] * 1e6:.1f} |", "",
-         f"doStep work / fmpy overhead = **{ratio:.3f}** (target ≤ 0.1); with the outputs (J_eff needs 4 more torque "
-         f"evaluations at the stiffened level) {ratio_out:.3f}.", "",
+         f"doStep work / fmpy overhead = **{ratio:.3f}** (target ≤ 0.1); with the six outputs read (one torque evaluation for tau_hub; J_eff analytic at the stiffened level, "
+         f"a few products more) {ratio_out:.3f}.", "",
          "Per solver.method (same loops, measured in the same repeats; work = paper FMU − rigid FMU):", "",
          "| solver.method | work per doStep (µs) | / fmpy overhead | work with the 6 outputs (µs) | / fmpy overhead |", "|---|---|---|---|---|"]
     for m, v in per_method.items():

@@ -4,35 +4,39 @@
 //! the plate's `linear` and `stiffened` levels, where `c = (1, ω, ω², ω̇)`.
 //!
 //! **Step.** With a reference `Ã_r = Σ_k c_k^r B_k` and the deviations
-//! `δc_k(t₀ + σh) ≈ a_k + b_k σ + d_k σ²` (a quadratic through the values at
-//! t₀, t₀ + h/2, t₀ + h; `a_k = c_k(t₀) − c_k^r`; exact for the FMU's input
-//! model, ω linear and ω̇ constant in a step), one step of length h from
-//! `z₀ = [y₀; 1]` is the variation-of-constants (Dyson) expansion about the
-//! reference flow `E = exp(hÃ_r)` to second order:
+//! `δc_k(t₀ + σh) ≈ α_k + β_k σ` — the L2 projection onto linear functions
+//! of the quadratic through c(t₀), c(t₀ + h/2), c(t₀ + h) (β_k the secant,
+//! α_k = c_k(t₀) − c_k^r + ⅔ (midpoint deviation from the secant); same
+//! mean and first moment) — one step of length h from `z₀ = [y₀; 1]` is the
+//! variation-of-constants (Dyson) expansion about the reference flow
+//! `E = exp(hÃ_r)` to second order:
 //!
 //! ```text
-//! z₁ = E z₀ + Σ_k (a_k F_k + b_k G_k + d_k H_k) z₀ + Σ_kl m_k m_l W_kl z₀,
-//! F_k, G_k, H_k = ∫₀ʰ σ^{0,1,2} e^{(h−s)Ã_r} B_k e^{sÃ_r} ds   (σ = s/h),
+//! z₁ = E z₀ + Σ_k (α_k F_k + β_k G_k) z₀ + Σ_kl m_k m_l W_kl z₀,
+//! F_k, G_k = ∫₀ʰ σ^{0,1} e^{(h−s)Ã_r} B_k e^{sÃ_r} ds   (σ = s/h),
 //! W_kl = ∫∫_{0<r<s<h} e^{(h−s)Ã_r} B_k e^{(s−r)Ã_r} B_l e^{rÃ_r} dr ds,
 //! ```
 //!
-//! with `m_k = a_k + b_k/2 + d_k/3` the mean deviation over the step. All
-//! the matrices are computed once per (h, c^r) by Van Loan's block
-//! exponentials (C. F. Van Loan, IEEE TAC 23, 1978): the blocks (1,2),
-//! (1,3), (1,4) of `exp([[hÃ_r, hB_k, 0, 0], [0, hÃ_r, I, 0], [0, 0, hÃ_r, 2I], [0, 0, 0, hÃ_r]])`
-//! are `F_k`, `G_k`, `H_k`, and the block (1,3) of
-//! `exp([[hÃ_r, hB_k, 0], [0, hÃ_r, hB_l], [0, 0, hÃ_r]])` is `W_kl`. A step
+//! with `m_k = α_k + β_k/2` the mean deviation over the step. All the
+//! matrices are computed once per (h, c^r) by Van Loan's block exponentials
+//! (C. F. Van Loan, IEEE TAC 23, 1978): the blocks (1,2), (1,3) of
+//! `exp([[hÃ_r, hB_k, 0], [0, hÃ_r, I], [0, 0, hÃ_r]])` are `F_k`, `G_k`,
+//! and the block (1,3) of `exp([[hÃ_r, hB, 0], [0, hÃ_r, hB], [0, 0, hÃ_r]])`
+//! is `W(B, B)`: with B = B_k it gives `W_kk`, with B = B_k + B_l the sum
+//! `W_kk + W_kl + W_lk + W_ll`, all the second-order term needs. A step
 //! then costs a few matrix–vector products of size dim + 1, whatever the
 //! frequencies: the oscillation is propagated exactly by `E` and the method
 //! is stable for any h (no stability limit; the step is set by how far the
 //! coefficients move from the reference, not by the periods).
 //!
-//! **Accuracy and control.** Neglected: third order in `δc`, and the
-//! variation of `δc` inside the step in the second-order term. The local
-//! error estimate is the size of the second-order term (weighted RMS norm,
-//! weights `atol + rtol · max(|y₀|, |y₁|)`; pessimistic, the term itself is
-//! kept), plus the miss of the quadratic coefficient model at t₀ + h/4 and
-//! t₀ + 3h/4 times ‖F_k z₀‖, which catches kinks of the hub motion inside a
+//! **Accuracy and control.** Neglected: third order in `δc`, the variation
+//! of `δc` inside the step in the second-order term, and its curvature in
+//! the first-order term. The local error estimate is the size of the
+//! second-order term (weighted RMS norm, weights
+//! `atol + rtol · max(|y₀|, |y₁|)`; pessimistic, the term itself is kept),
+//! plus the miss of the linear coefficient model at t₀ + h/4 and
+//! t₀ + 3h/4 times ‖F_k z₀‖ (the curvature: ω̇²h² for ω² under the FMU's
+//! input model; a kink), which catches kinks of the hub motion inside a
 //! step (a table profile): the step is halved until the kink is resolved
 //! (costly: a rebuild per length; `auto` hands such stretches to DOP853).
 //! (An earlier version used `½ P E⁻¹ P z₀`, the commuting part of the
@@ -44,10 +48,10 @@
 //! dense output is needed; steps of (nearly) equal length reuse the cache,
 //! whose length is matched within a few ulp of t.
 //!
-//! **Cost.** A rebuild is `1 + K + K²` exponentials (sizes dim+1, 4(dim+1),
-//! 3(dim+1)); a step is `K² + 3K + 1` matrix–vector products' worth of work
-//! with `K` the number of non-zero `B_k`, k ≥ 1, done as three products (the
-//! blocks side by side). Worth it when the coefficients change slowly
+//! **Cost.** A rebuild is `1 + K + K(K+1)/2` exponentials (one of size
+//! dim+1, the others 3(dim+1)); a step is `2K + K(K+1)/2 + 1`
+//! matrix–vector products' worth of work with `K` the number of non-zero
+//! `B_k`, k ≥ 1, done as three products (the blocks side by side). Worth it when the coefficients change slowly
 //! against the step (spin-ups over many periods, constant speed) — for the
 //! paper's scene one 1 ms doStep is one step. No allocation after the
 //! first call.
@@ -63,7 +67,7 @@ struct Cache {
     e: DMatrix<f64>,
     f: Vec<DMatrix<f64>>,
     g: Vec<DMatrix<f64>>,
-    /// [F_k G_k H_k …] over the active k and [W_kl …] over the active pairs,
+    /// [F_k G_k …] over the active k and [W_kk, W_kl + W_lk …] over the active pairs,
     /// side by side: the first- and second-order terms as one
     /// matrix–vector product each.
     s1: DMatrix<f64>,
@@ -97,7 +101,7 @@ pub struct CachedExp {
     c0: Vec<f64>,
     c1: Vec<f64>,
     cm: Vec<f64>,
-    /// c at t + h/4 and t + 3h/4: checks of the quadratic model.
+    /// c at t + h/4 and t + 3h/4: checks of the linear coefficient model.
     cq1: Vec<f64>,
     cq3: Vec<f64>,
     /// c at time `c_t_time` (the end of the last step; NaN: none), to

@@ -3,9 +3,10 @@
 //! switching at run time by a deterministic operation-count model (so a
 //! run, and an FMU state restored into it, repeats bit for bit).
 //!
-//! Why: [`CachedExp`] costs `(5K+2) N²` flops a step (N = dim + 1, K the
-//! number of time-varying terms) and `(7 + 210 K + 90 K²) N³` per cache
-//! rebuild (dense products run ~3× faster per flop);
+//! Why: [`CachedExp`] costs `(2K + K(K+1)/2 + 1) N²` flops a step (N =
+//! dim + 1, K the number of time-varying terms) and
+//! `(7 + 90 K + 45 K(K+1)) N³` per cache rebuild (dense products run ~3×
+//! faster per flop);
 //! it wins by far when the hub changes slowly against the step (the paper's
 //! spin-up: one step per 1 ms doStep, one rebuild per many steps), and loses
 //! when the coefficients move fast (a spin-up to twice the first natural
