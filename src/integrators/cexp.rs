@@ -740,10 +740,15 @@ impl Integrator for CachedExp {
         if !(h >= 0.0) || (h > 0.0) != (nc > 0.0) {
             return Err(format!("cached-exponential state: cache length {h} with {nc} coefficients"));
         }
+        let s = &data[2 + d..];
+        let count = |x: f64| (0.0..9.0e15).contains(&x) && x.fract() == 0.0;
+        if !(count(s[0]) && count(s[1]) && count(s[2])) {
+            return Err(format!("cached-exponential state: bad step counters {:?}", &s[..3]));
+        }
+        // everything checked: apply
         self.t = data[0];
         self.h_max = data[1].max(0.0);
         self.y.copy_from_slice(&data[2..2 + d]);
-        let s = &data[2 + d..];
         self.stats = Stats { steps_accepted: s[0] as u64, steps_rejected: s[1] as u64, rhs_evaluations: s[2] as u64, ..Stats::default() };
         self.cache.valid = false;
         self.c_t_time = f64::NAN;
@@ -946,6 +951,13 @@ mod tests {
         bad = saved.clone();
         bad[3] = f64::NAN;
         assert!(z.restore(&bad).is_err());
+        // a counter beyond any real run (a corrupted state) is refused, not
+        // saturated into u64::MAX (which overflowed the stats later)
+        bad = saved.clone();
+        bad[2 + 4] = 1e219;
+        let before = (z.t(), z.y().to_vec());
+        assert!(z.restore(&bad).is_err());
+        assert_eq!((z.t(), z.y().to_vec()), before, "a refused state changed the integrator");
     }
 
     /// A system without the linear-terms form is refused, state unchanged.

@@ -123,11 +123,12 @@ impl LinearAuto {
     }
 
     fn add_stats(base: &mut Stats, s: Stats) {
-        base.steps_accepted += s.steps_accepted;
-        base.steps_rejected += s.steps_rejected;
-        base.rhs_evaluations += s.rhs_evaluations;
-        base.jacobian_evaluations += s.jacobian_evaluations;
-        base.lu_decompositions += s.lu_decompositions;
+        // counters of restored states are bounded (< 9e15) by the restores
+        base.steps_accepted = base.steps_accepted.saturating_add(s.steps_accepted);
+        base.steps_rejected = base.steps_rejected.saturating_add(s.steps_rejected);
+        base.rhs_evaluations = base.rhs_evaluations.saturating_add(s.rhs_evaluations);
+        base.jacobian_evaluations = base.jacobian_evaluations.saturating_add(s.jacobian_evaluations);
+        base.lu_decompositions = base.lu_decompositions.saturating_add(s.lu_decompositions);
     }
 
     /// Hand (t, y) to the other integrator; `leg` is the length of the call
@@ -389,6 +390,18 @@ impl Integrator for LinearAuto {
             return Err(format!("auto-integrator state: {} values, expected {}", d.len(), hdr + inner_len));
         }
         let inner = &d[hdr..];
+        // all own fields checked before anything changes
+        let since_steps = count(d[2], "step count")?;
+        let since_rebuilds = count(d[3], "rebuild count")?;
+        let switches = count(d[6], "switch count")?;
+        let base = Stats {
+            steps_accepted: count(d[7], "step count")?,
+            steps_rejected: count(d[8], "step count")?,
+            rhs_evaluations: count(d[9], "rhs count")?,
+            jacobian_evaluations: count(d[10], "Jacobian count")?,
+            lu_decompositions: count(d[11], "LU count")?,
+        };
+        let rebuilds = count(d[12], "rebuild count")?;
         if on_dop {
             self.dop.restore(inner)?;
         } else {
@@ -396,19 +409,13 @@ impl Integrator for LinearAuto {
         }
         self.on_dop = on_dop;
         self.since_t = d[1];
-        self.since_steps = count(d[2], "step count")?;
-        self.since_rebuilds = count(d[3], "rebuild count")?;
+        self.since_steps = since_steps;
+        self.since_rebuilds = since_rebuilds;
         self.retry_after = if d[4] < 0.0 { f64::INFINITY } else { d[4] };
         self.retry_span = d[5].max(0.0);
-        self.switches = count(d[6], "switch count")?;
-        self.base = Stats {
-            steps_accepted: count(d[7], "step count")?,
-            steps_rejected: count(d[8], "step count")?,
-            rhs_evaluations: count(d[9], "rhs count")?,
-            jacobian_evaluations: count(d[10], "Jacobian count")?,
-            lu_decompositions: count(d[11], "LU count")?,
-        };
-        self.cexp.rebuilds = count(d[12], "rebuild count")?;
+        self.switches = switches;
+        self.base = base;
+        self.cexp.rebuilds = rebuilds;
         self.rate_fail = rate_fail.to_vec();
         Ok(())
     }

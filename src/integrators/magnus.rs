@@ -420,10 +420,14 @@ impl Integrator for Magnus4 {
         if data.iter().any(|v| !v.is_finite()) {
             return Err("Magnus state holds non-finite values".into());
         }
+        let s = &data[2 + self.dim..];
+        let count = |x: f64| (0.0..9.0e15).contains(&x) && x.fract() == 0.0;
+        if !(count(s[0]) && count(s[1]) && count(s[2])) {
+            return Err(format!("Magnus state: bad step counters {:?}", &s[..3]));
+        }
         self.t = data[0];
         self.h = data[1];
         self.y.copy_from_slice(&data[2..2 + self.dim]);
-        let s = &data[2 + self.dim..];
         self.stats = Stats { steps_accepted: s[0] as u64, steps_rejected: s[1] as u64, rhs_evaluations: s[2] as u64, ..Stats::default() };
         self.cache_valid = false;
         Ok(())
