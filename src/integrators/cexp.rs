@@ -297,6 +297,16 @@ impl CachedExp {
         Ok(())
     }
 
+    /// A new cache for step h about this step's midpoint coefficients (cm),
+    /// counted as a rebuild.
+    fn rebuild_about_midpoint(&mut self, h: f64) -> Result<(), IntegrationError> {
+        self.cache.c_ref.copy_from_slice(&self.cm);
+        self.rebuild(h)?;
+        self.rebuilds += 1;
+        self.since_rebuild = 0;
+        Ok(())
+    }
+
     /// mmid = [[hÃ, hB_k, 0], [0, hÃ, X], [0, 0, hÃ]] with X = I (second
     /// = None) or h(B_k + B_l) in both upper blocks (Some(l), l ≠ k) or hB_k
     /// (Some(k)). hÃ must be in mtmp.
@@ -557,12 +567,9 @@ impl CachedExp {
                     self.stopped_early = true;
                     return Ok(());
                 }
-                self.cache.c_ref.copy_from_slice(&self.cm);
-                if let Err(e) = self.rebuild(h) {
+                if let Err(e) = self.rebuild_about_midpoint(h) {
                     return restore(self, e);
                 }
-                self.rebuilds += 1;
-                self.since_rebuild = 0;
             }
             let err = self.step();
             let finite = err.is_finite() && self.z1.iter().all(|x| x.is_finite());
@@ -581,12 +588,9 @@ impl CachedExp {
                         self.stopped_early = true;
                         return Ok(());
                     }
-                    self.cache.c_ref.copy_from_slice(&self.cm);
-                    if let Err(e) = self.rebuild(h) {
+                    if let Err(e) = self.rebuild_about_midpoint(h) {
                         return restore(self, e);
                     }
-                    self.rebuilds += 1;
-                    self.since_rebuild = 0;
                 }
                 continue;
             }
