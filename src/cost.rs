@@ -128,6 +128,9 @@ pub struct Sizes {
     /// Pairs q_i q_j of the precomputed membrane operators of the nonlinear
     /// level (0 where they are not used).
     pub pairs: usize,
+    /// Whether those operators include the whole condensed membrane on the
+    /// pairs, and the outputs its projection (`model::condensed_pays`).
+    pub condensed: bool,
     /// LegInt-type 1-D functions (normalised by a 4001-point search) and the
     /// sum of their degrees.
     legint: usize,
@@ -161,6 +164,7 @@ impl Sizes {
         } else {
             0
         };
+        let condensed = pairs > 0 && crate::model::condensed_pays(n3, n1 + n2, points);
         let mut legint = 0;
         let mut legint_degrees = 0;
         let fields: &[&crate::basis::FieldShapes] = if has_inplane { &[&sh.w3, &sh.w1, &sh.w2] } else { &[&sh.w3] };
@@ -184,7 +188,23 @@ impl Sizes {
                 }
             }
         }
-        Sizes { level, n3, n1, n2, nall, nd, nx, ny, points, rows, has_inplane, pairs, legint, legint_degrees }
+        Sizes {
+            level,
+            n3,
+            n1,
+            n2,
+            nall,
+            nd,
+            nx,
+            ny,
+            points,
+            rows,
+            has_inplane,
+            pairs,
+            condensed,
+            legint,
+            legint_degrees,
+        }
     }
 
     fn nm(&self) -> usize {
@@ -289,10 +309,11 @@ pub(crate) mod stage {
         Work::dense(2.0 * f(s.nd) * f(s.nd) * f(cb))
     }
 
-    /// The stiffened level's reduced inertia: projections of C and G onto
+    /// The reduced inertia of the stiffened level (and the nonlinear one
+    /// where condensed on the pairs): projections of C and G onto
     /// [q3; ω²; ω̇] and the rest.
     pub fn reduced(s: &Sizes) -> Work {
-        let (n, r, nm) = (f(s.nall), f(s.n3 + 2), f(s.nm()));
+        let (n, r, nm) = (f(s.nall), f(s.n3 + 2 + if s.condensed { s.pairs } else { 0 }), f(s.nm()));
         Work { dense: 2.0 * (2.0 * r * n * n + 2.0 * r * r * n), other: 4.0 * r * n + 4.0 * nm * nm + 4.0 * r * n }
     }
 
@@ -307,6 +328,14 @@ pub(crate) mod stage {
     pub fn quad_solve(s: &Sizes) -> Work {
         let nm = f(s.nm());
         Work { dense: 2.0 * nm * nm * f(s.pairs), other: nm * f(s.pairs) }
+    }
+
+    /// The reduced pair operator H = Σ Eᵀ T − rᵀ S (three Gram products
+    /// over the points and one over the in-plane functions), symmetrised,
+    /// and b_c, b_e.
+    pub fn quad_reduce(s: &Sizes) -> Work {
+        let (np, nm) = (f(s.pairs), f(s.nm()));
+        Work { dense: 2.0 * np * np * (3.0 * f(s.points) + nm), other: 3.0 * np * np + 4.0 * nm * np }
     }
 
     /// Rayleigh damping αM + βK (the product by M⁻¹ is counted by
@@ -371,7 +400,10 @@ pub fn rhs_work(s: &Sizes, cfg: &Config) -> Work {
         Level::Linear | Level::Stiffened => mv(nd) * (3.0 + gyro + damp) + 6.0 * nd,
         Level::Nonlinear => {
             let base = mv(nd) * (4.0 + damp) + mv(nd) + 8.0 * nd;
-            let membrane = if s.pairs > 0 {
+            let membrane = if s.condensed {
+                let np = s.pairs as f64;
+                2.0 * np * np + 7.0 * np + n3
+            } else if s.pairs > 0 {
                 let np = s.pairs as f64;
                 4.0 * nm * np + 8.0 * p * n3 + 21.0 * p + 5.0 * np + 4.0 * nm
             } else {
@@ -498,11 +530,14 @@ pub fn assembly_work(s: &Sizes) -> Work {
         // M⁻¹K, M⁻¹C, M⁻¹E, M⁻¹G
         w += stage::product_block(s, s.nd) * 4.0;
     }
-    if s.level == Level::Stiffened {
+    if s.level == Level::Stiffened || s.condensed {
         w += stage::reduced(s);
     }
     if s.pairs > 0 {
         w += stage::quad_pair(s) * s.pairs as f64 + stage::quad_solve(s);
+        if s.condensed {
+            w += stage::quad_reduce(s);
+        }
     }
     w += stage::damping(s);
     if matches!(s.level, Level::Linear | Level::Stiffened | Level::Full) && s.nd > 0 {
@@ -525,8 +560,10 @@ fn memory(s: &Sizes) -> (f64, f64) {
     // linear blocks; the reduced inertia; the pair operators.
     let linear = matches!(s.level, Level::Linear | Level::Stiffened | Level::Full) && s.nd > 0;
     let lin = if linear { 5.0 * nd * nd + 2.0 * nd } else { 0.0 };
-    let red = if s.level == Level::Stiffened { 2.0 * (n3 + 2.0).powi(2) + 2.0 * (n3 + 2.0) + 4.0 } else { 0.0 };
-    let quad = 2.0 * nm * f(s.pairs) + 2.0 * f(s.pairs);
+    let nz = n3 + 2.0 + if s.condensed { f(s.pairs) } else { 0.0 };
+    let red = if s.level == Level::Stiffened || s.condensed { 2.0 * nz * nz + 2.0 * nz + 4.0 } else { 0.0 };
+    let np = f(s.pairs);
+    let quad = 2.0 * nm * np + 2.0 * np + if s.condensed { np * np + 2.0 * np } else { 0.0 };
     let plate = 6.0 * nd * nd + 2.0 * nd + lin + red + quad;
     let retained = asm + plate;
 
@@ -550,10 +587,17 @@ fn memory(s: &Sizes) -> (f64, f64) {
     // symmetrising) and its transpose, the factor, the inverse, the other
     // blocks, the copies of C and E, the products
     let blocks = asm + 11.0 * nd * nd + if linear { 5.0 * nd * nd + nd * nd } else { 0.0 };
-    // the reduced inertia: P, Pᵀ and a (n3 + 2) × nall product
-    let reduced = if s.level == Level::Stiffened { asm + 13.0 * nd * nd + 3.0 * (n3 + 2.0) * n } else { 0.0 };
+    // the reduced inertia: P, Pᵀ and a dim z × nall product
+    let reduced = if s.level == Level::Stiffened || s.condensed { asm + 13.0 * nd * nd + 3.0 * nz * n } else { 0.0 };
     // the pair operators: r and its solved copy, scratch
-    let pairs = if s.pairs > 0 { asm + 7.0 * nd * nd + 2.0 * nm * f(s.pairs) + 20.0 * p } else { 0.0 };
+    // (and, for the reduced form, the pair strains and resultants at the
+    // points, H, its transpose)
+    let pairs = if s.pairs > 0 {
+        let condensed = if s.condensed { 6.0 * p * np + 2.0 * np * np } else { 0.0 };
+        asm + 7.0 * nd * nd + 2.0 * nm * np + 20.0 * p + condensed
+    } else {
+        0.0
+    };
     let peak = [inertia, sums, membrane, blocks, reduced, pairs, retained].into_iter().fold(0.0, f64::max);
     (retained, peak)
 }
@@ -700,7 +744,8 @@ mod tests {
     /// More modes never cost less: every estimate is monotone in each mode
     /// count, at every level, for both boundary cases — except where the
     /// nonlinear level stops building its pair operators (their size cap,
-    /// `quadratic_pays`), where the real assembly gets cheaper too.
+    /// `quadratic_pays`), where the real assembly gets cheaper too, or their
+    /// condensed form (`condensed_pays`), whose memory is gone.
     #[test]
     fn estimates_are_monotone_in_the_mode_counts() {
         for boundary in [crate::config::Boundary::Ssss, crate::config::Boundary::Cfff] {
@@ -716,6 +761,14 @@ mod tests {
                             // the switch: the pair operators' assembly is gone
                             assert!(e.assembly_s < p.assembly_s, "{tag}");
                             assert!(e.rhs_s > p.rhs_s, "{tag}: the point evaluation is dearer per rhs");
+                            prev = Some(e);
+                            continue;
+                        }
+                        if p.sizes.condensed && !e.sizes.condensed {
+                            // the condensed pair form stops (its n_p² cap): each
+                            // rhs evaluates at the points again (the memory it
+                            // held, H and the pair strains, is gone)
+                            assert!(e.rhs_s > p.rhs_s, "{tag}: the points are dearer per rhs");
                             prev = Some(e);
                             continue;
                         }

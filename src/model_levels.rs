@@ -324,9 +324,11 @@ mod tests {
         let w: Vec<f64> = s.rows.iter().map(|r| r.work).collect();
         assert_eq!(w[0], 0.0, "rigid integrates nothing");
         assert!(w[3] > w[2], "stiffened 3x3 costs more than 1x1: {w:?}");
+        // (measured 3.3×: the condensed pair form costs O(n_p²) per rhs,
+        // DOP853 takes more steps than the cached exponential)
         assert!(
-            w[4] > 10.0 * w[3],
-            "nonlinear (DOP853, pair operators) is far dearer than stiffened (cached exponential): {w:?}"
+            w[4] > 2.0 * w[3],
+            "nonlinear (DOP853, condensed pair form) is dearer than stiffened (cached exponential): {w:?}"
         );
     }
 }

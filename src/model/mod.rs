@@ -33,7 +33,7 @@ pub use bounds::{Bounds, Violation};
 pub use modes::Frequencies;
 pub use ode::PlateSystem;
 pub use outputs::{OutputGroups, Outputs};
-pub(crate) use quadratic::{quadratic_pays, Quadratic};
+pub(crate) use quadratic::{condensed_pays, quadratic_pays, Quadratic};
 pub use torque_hub::{HubSolve, TorqueSystem};
 
 use crate::config::{Config, Level};
@@ -76,8 +76,8 @@ pub struct Plate {
     has_damping: bool,
     /// M⁻¹-scaled blocks of the linear levels (for exponential integrators).
     lin: Option<LinearBlocks>,
-    /// Stiffened level: the inertia matrices in the coordinates
-    /// [q3; ω²; ω̇] (the condensed in-plane field is q_m = ω² a_c + ω̇ a_e).
+    /// Stiffened level, and nonlinear level where [`Condensed`](quadratic::Condensed) is built:
+    /// the inertia matrices in the reduced coordinates (see [`Reduced`]).
     red: Option<Reduced>,
     /// Nonlinear level: the condensed membrane as precomputed operators on
     /// the products q_i q_j (see [`Quadratic`]), where that is cheaper than
@@ -85,8 +85,13 @@ pub struct Plate {
     quad: Option<Quadratic>,
 }
 
-/// Mass-type matrices projected on [q3; ω²; ω̇] by P = [[I, 0], [0, [a_c a_e]]]:
-/// exact for the stiffened level and O(n3²) to use.
+/// Mass-type matrices projected on the reduced coordinates z of a level
+/// whose in-plane field is condensed: at the stiffened level z = [q3; ω²; ω̇]
+/// with q_m = ω² a_c + ω̇ a_e, P = [[I, 0], [0, [a_c a_e]]]; at the nonlinear
+/// level (where [`Condensed`](quadratic::Condensed) is built) z = [q3; c; ω²; ω̇] with the pair
+/// products c_(ij) = q_i q_j and q_m = −S c + ω² a_c + ω̇ a_e,
+/// P = [[I, 0, 0], [0, −S, [a_c a_e]]]. Exact, and O(dim z²) to use instead
+/// of O(n_all²) plus a condensation at the points.
 #[derive(Clone, Debug)]
 pub(crate) struct Reduced {
     pub c: DMatrix<f64>,
@@ -95,6 +100,31 @@ pub(crate) struct Reduced {
     pub fe: DVector<f64>,
     /// [a_c a_e]ᵀ K_mm [a_c a_e] (2 × 2).
     pub k2: DMatrix<f64>,
+}
+
+impl Reduced {
+    /// Pᵀ C P, Pᵀ G P, Pᵀ f_c, Pᵀ f_e and k2 for the pair operator `s`
+    /// (S = K_mm⁻¹ r, n_m × n_p; `None` at the stiffened level).
+    fn project(a: &Assembly, s: Option<&DMatrix<f64>>) -> Reduced {
+        let (n3, nall) = (a.n3, a.nall());
+        let np = s.map_or(0, |s| s.ncols());
+        let mut pm = DMatrix::zeros(nall, n3 + np + 2);
+        pm.view_mut((0, 0), (n3, n3)).fill_with_identity();
+        if let Some(s) = s {
+            pm.view_mut((n3, n3), (nall - n3, np)).copy_from(&(-s));
+        }
+        pm.view_mut((n3, n3 + np), (nall - n3, 1)).copy_from(&a.a_c);
+        pm.view_mut((n3, n3 + np + 1), (nall - n3, 1)).copy_from(&a.a_e);
+        let pt = pm.transpose();
+        let am = pm.view((n3, n3 + np), (nall - n3, 2)).into_owned();
+        Reduced {
+            c: &pt * &a.c * &pm,
+            g: &pt * &a.g * &pm,
+            fc: &pt * &a.fc,
+            fe: &pt * &a.fe,
+            k2: am.transpose() * a.kmm.as_ref().unwrap() * &am,
+        }
+    }
 }
 
 /// The linear levels as `q̈ = −(K̂ + ω² Ĉ + ω̇ Ê) q − (2ω Ĝ + D̂) q̇ − ω² b̂_c − ω̇ b̂_e`,
@@ -255,25 +285,15 @@ impl Plate {
             });
         }
         if level == Level::Stiffened {
-            let a = &p.asm;
-            let nall = a.nall();
-            let mut pm = DMatrix::zeros(nall, n3 + 2);
-            pm.view_mut((0, 0), (n3, n3)).fill_with_identity();
-            pm.view_mut((n3, n3), (nall - n3, 1)).copy_from(&a.a_c);
-            pm.view_mut((n3, n3 + 1), (nall - n3, 1)).copy_from(&a.a_e);
-            let pt = pm.transpose();
-            let am = pm.view((n3, n3), (nall - n3, 2)).into_owned();
-            p.red = Some(Reduced {
-                c: &pt * &a.c * &pm,
-                g: &pt * &a.g * &pm,
-                fc: &pt * &a.fc,
-                fe: &pt * &a.fe,
-                k2: am.transpose() * a.kmm.as_ref().unwrap() * &am,
-            });
+            p.red = Some(Reduced::project(&p.asm, None));
             progress.add(stage::reduced(&sizes));
         }
         if level == Level::Nonlinear && n3 > 0 {
             p.quad = Quadratic::build(&p, &sizes, progress);
+            if let Some(q) = p.quad.as_ref().filter(|q| q.condensed.is_some()) {
+                p.red = Some(Reduced::project(&p.asm, Some(&q.s)));
+                progress.add(stage::reduced(&sizes));
+            }
         }
         p.set_damping_progress(cfg.damping.alpha, cfg.damping.beta, &sizes, progress);
         if p.minv.iter().any(|v| !v.is_finite()) {
@@ -399,6 +419,9 @@ impl Plate {
         }
         if let Some(q) = &self.quad {
             b += mat_bytes(&q.r) + mat_bytes(&q.s) + q.pairs.len() * std::mem::size_of::<(usize, usize)>();
+            if let Some(rd) = &q.condensed {
+                b += mat_bytes(&rd.h) + vec_bytes(&rd.bc) + vec_bytes(&rd.be);
+            }
         }
         b
     }
@@ -406,6 +429,8 @@ impl Plate {
     pub fn scratch(&self) -> Scratch {
         let np = self.asm.pts.len();
         let nm = self.asm.n1 + self.asm.n2;
+        // all fields, or the reduced coordinates where longer
+        let nz = self.asm.nall().max(self.red.as_ref().map_or(0, |r| r.fc.len()));
         Scratch {
             wx: vec![0.0; np],
             wy: vec![0.0; np],
@@ -421,10 +446,10 @@ impl Plate {
             force: DVector::zeros(self.nd),
             ux: vec![0.0; np],
             uy: vec![0.0; np],
-            qa: DVector::zeros(self.asm.nall()),
-            qda: DVector::zeros(self.asm.nall()),
-            qdda: DVector::zeros(self.asm.nall()),
-            ta: DVector::zeros(self.asm.nall()),
+            qa: DVector::zeros(nz),
+            qda: DVector::zeros(nz),
+            qdda: DVector::zeros(nz),
+            ta: DVector::zeros(nz),
             qdd: vec![0.0; self.nd],
             pc: DVector::zeros(self.quad.as_ref().map_or(0, |q| q.pairs.len())),
             pt: DVector::zeros(self.quad.as_ref().map_or(0, |q| q.pairs.len())),

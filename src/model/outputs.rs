@@ -10,7 +10,10 @@
 //! and terms in ω̈ (not an input) are dropped. `J_eff = ∂τ/∂ω̇` at the
 //! current state: J₀ at rigid, one difference in ω̇ at linear and full (τ
 //! affine in ω̇), analytic at stiffened, a 5-point difference at nonlinear
-//! (exact for its cubic dependence); `τ_state = τ − J_eff ω̇`.
+//! (exact for its cubic dependence); `τ_state = τ − J_eff ω̇`. Where the
+//! nonlinear level's membrane is condensed on the pair products
+//! (`Condensed`), the same formulas run in the reduced coordinates
+//! z = [q3; q_i q_j; ω²; ω̇] (`Reduced`), without the point evaluation.
 
 use super::{Plate, Scratch};
 use crate::config::Level;
@@ -246,6 +249,22 @@ impl Plate {
         s.qdda.rows_mut(0, nd).copy_from_slice(&qdd);
         let nm = nall - n3;
         match self.level {
+            Level::Nonlinear if self.red.is_some() => {
+                // reduced coordinates z = [q3; c; ω²; ω̇] (see `Reduced`) with
+                // ż = [q̇3; ċ; 2ωω̇; 0], z̈ = [q̈3; c̈; 2ω̇²; 0] (ω̈ dropped)
+                let pairs = &self.quad.as_ref().unwrap().pairs;
+                let np = pairs.len();
+                for (k, &(i, j)) in pairs.iter().enumerate() {
+                    let (a, b, ad, bd, add, bdd) = (q[i], q[j], qd[i], qd[j], qdd[i], qdd[j]);
+                    s.qa[n3 + k] = a * b;
+                    s.qda[n3 + k] = ad * b + a * bd;
+                    s.qdda[n3 + k] = add * b + 2.0 * ad * bd + a * bdd;
+                }
+                s.qa[n3 + np] = omega * omega;
+                s.qa[n3 + np + 1] = omega_dot;
+                s.qda[n3 + np] = 2.0 * omega * omega_dot;
+                s.qdda[n3 + np] = 2.0 * omega_dot * omega_dot;
+            }
             Level::Stiffened | Level::Nonlinear => {
                 let (w2, wd) = (omega * omega, omega_dot);
                 if self.level == Level::Nonlinear {
@@ -352,6 +371,23 @@ impl Plate {
                 s.f3.gemv(w2, &a.kgc, &q3, 0.0);
                 s.f3.gemv(omega_dot, &a.kge, &q3, 1.0);
                 u0 + 0.5 * s.f3.dot(&q3)
+            }
+            Level::Nonlinear if self.red.is_some() => {
+                // U_m = ½ cᵀ H c + ½ q_m0ᵀ K_mm q_m0 with q_m0 = ω² a_c + ω̇ a_e
+                // (`Condensed`), and s.qa = z = [q3; c; ω²; ω̇] for the Jacobi
+                // integral's f_cᵀ P z
+                let qd = self.quad.as_ref().unwrap();
+                let np = qd.pairs.len();
+                for (k, &(i, j)) in qd.pairs.iter().enumerate() {
+                    s.pc[k] = q[i] * q[j];
+                    s.qa[n3 + k] = s.pc[k];
+                }
+                s.qa[n3 + np] = w2;
+                s.qa[n3 + np + 1] = omega_dot;
+                s.pt.gemv(1.0, &qd.condensed.as_ref().unwrap().h, &s.pc, 0.0);
+                let k2 = &self.red.as_ref().unwrap().k2;
+                let (x, y) = (w2, omega_dot);
+                0.5 * (k2[(0, 0)] * x * x + 2.0 * k2[(0, 1)] * x * y + k2[(1, 1)] * y * y) + 0.5 * s.pc.dot(&s.pt)
             }
             Level::Nonlinear | Level::Full => {
                 if self.level == Level::Nonlinear {

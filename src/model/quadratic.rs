@@ -4,7 +4,7 @@
 
 use super::{Plate, Scratch};
 use crate::cost::{self, stage, Progress};
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 
 /// Whether the nonlinear level uses [`Quadratic`] for n3 transverse and nm
 /// in-plane functions on nq quadrature points: when its cost per
@@ -31,6 +31,34 @@ pub(crate) struct Quadratic {
     pub(super) pairs: Vec<(usize, usize)>,
     pub(super) r: DMatrix<f64>,
     pub(super) s: DMatrix<f64>,
+    /// The whole membrane on the pairs, where [`condensed_pays`].
+    pub(super) condensed: Option<Condensed>,
+}
+
+/// The condensed membrane's pair forces as one linear map of the pair
+/// products: T = H c + ω² b_c + ω̇ b_e with H = G − rᵀ K_mm⁻¹ r (N/m³, for c in m²
+/// and T in N/m: the Schur complement of the membrane energy on the pairs), G_kl = ∫ e_kᵀ C e_l (the part of N from ε_nl alone, which
+/// [`Plate::quadratic_membrane_force`] evaluates at the points otherwise),
+/// b_c = rᵀ a_c, b_e = rᵀ a_e (the prestress). T is the gradient in c of
+/// the condensed membrane potential Π = ½ cᵀ H c + (ω² b_c + ω̇ b_e)ᵀ c +
+/// const (strain energy plus the in-plane loads' potential at the condensed
+/// q_m), so f3_i = Σ_k (∂c_k/∂q_i) T_k: O(n_p²) per evaluation and no
+/// quadrature point. The strain energy alone is U_m = ½ cᵀ H c +
+/// ½ q_m0ᵀ K_mm q_m0 with q_m0 = ω² a_c + ω̇ a_e (the cross terms cancel).
+#[derive(Clone, Debug)]
+pub(crate) struct Condensed {
+    pub(super) h: DMatrix<f64>,
+    pub(super) bc: DVector<f64>,
+    pub(super) be: DVector<f64>,
+}
+
+/// Whether [`Quadratic`] also builds [`Condensed`] for n3 transverse and nm
+/// in-plane functions on nq points: when its evaluation, 2 n_p² + 6 n_p,
+/// is cheaper than the pair operators' own (2·2 n_m n_p for −S c and rᵀ q_m
+/// plus the point part ≈ 8 N_q n3 + 21 N_q), and H stays below 4e6 values.
+pub(crate) fn condensed_pays(n3: usize, nm: usize, nq: usize) -> bool {
+    let np = n3 * (n3 + 1) / 2;
+    quadratic_pays(n3, nm, nq) && 2 * np * np + 6 * np < 4 * nm * np + 8 * nq * n3 + 21 * nq && np * np <= 4_000_000
 }
 
 impl Quadratic {
@@ -47,6 +75,11 @@ impl Quadratic {
         let mut s = p.scratch();
         let mut pairs = Vec::with_capacity(np);
         let mut r = DMatrix::zeros(nm, np);
+        // the pair strains e_k and their weighted resultants at the points
+        // (columns), for G where the reduced form pays
+        let reduce = condensed_pays(n3, nm, nq);
+        let cols = if reduce { np } else { 0 };
+        let (mut e, mut t) = ([(); 3].map(|_| DMatrix::zeros(nq, cols)), [(); 3].map(|_| DMatrix::zeros(nq, cols)));
         for j in 0..n3 {
             for i in 0..=j {
                 let k = pairs.len();
@@ -66,13 +99,35 @@ impl Quadratic {
                 p.weighted_resultants(&mut s);
                 p.membrane_force(&s.tx, &s.ty, &s.txy, &mut s.fm);
                 r.column_mut(k).copy_from(&s.fm);
+                if reduce {
+                    for (m, v) in e.iter_mut().zip([&s.ex, &s.ey, &s.gm]) {
+                        m.column_mut(k).copy_from_slice(v);
+                    }
+                    for (m, v) in t.iter_mut().zip([&s.tx, &s.ty, &s.txy]) {
+                        m.column_mut(k).copy_from_slice(v);
+                    }
+                }
                 progress.add(stage::quad_pair(sizes));
             }
         }
         let mut sm = r.clone();
         chol.solve_mut(&mut sm);
         progress.add(stage::quad_solve(sizes));
-        Some(Quadratic { pairs, r, s: sm })
+        let condensed = reduce.then(|| {
+            // H = Σ_components Eᵀ T − rᵀ S
+            let mut h = DMatrix::zeros(np, np);
+            for (em, tm) in e.iter().zip(&t) {
+                h.gemm_tr(1.0, em, tm, 1.0);
+            }
+            h.gemm_tr(-1.0, &r, &sm, 1.0);
+            // symmetric in exact arithmetic (G and rᵀK⁻¹r are): keep it so
+            let ht = h.transpose();
+            h += ht;
+            h *= 0.5;
+            progress.add(stage::quad_reduce(sizes));
+            Condensed { h, bc: r.tr_mul(&a.a_c), be: r.tr_mul(&a.a_e) }
+        });
+        Some(Quadratic { pairs, r, s: sm, condensed })
     }
 }
 
@@ -90,17 +145,25 @@ impl Plate {
         for (k, &(i, j)) in qd.pairs.iter().enumerate() {
             s.pc[k] = q3[i] * q3[j];
         }
-        // q_m = −S c + ω² a_c + ω̇ a_e
-        s.qm.gemv(-1.0, &qd.s, &s.pc, 0.0);
-        s.qm.axpy(omega * omega, &self.asm.a_c, 1.0);
-        s.qm.axpy(omega_dot, &self.asm.a_e, 1.0);
-        s.pt.gemv_tr(1.0, &qd.r, &s.qm, 0.0);
-        // the part of N from ε_nl alone, at the points (transverse tables only)
-        self.slopes(q3, s);
-        Self::nonlinear_strain(s);
-        self.weighted_resultants(s);
-        self.transverse_membrane_force(s);
-        // the part from q_m: f3_i += Σ_j T_ij q_j
+        if let Some(rd) = &qd.condensed {
+            // T = H c + ω² b_c + ω̇ b_e: the whole membrane on the pairs
+            s.pt.gemv(1.0, &rd.h, &s.pc, 0.0);
+            s.pt.axpy(omega * omega, &rd.bc, 1.0);
+            s.pt.axpy(omega_dot, &rd.be, 1.0);
+            s.f3.fill(0.0);
+        } else {
+            // q_m = −S c + ω² a_c + ω̇ a_e
+            s.qm.gemv(-1.0, &qd.s, &s.pc, 0.0);
+            s.qm.axpy(omega * omega, &self.asm.a_c, 1.0);
+            s.qm.axpy(omega_dot, &self.asm.a_e, 1.0);
+            s.pt.gemv_tr(1.0, &qd.r, &s.qm, 0.0);
+            // the part of N from ε_nl alone, at the points (transverse tables only)
+            self.slopes(q3, s);
+            Self::nonlinear_strain(s);
+            self.weighted_resultants(s);
+            self.transverse_membrane_force(s);
+        }
+        // the pair forces: f3_i += Σ_k (∂c_k/∂q_i) T_k
         for (k, &(i, j)) in qd.pairs.iter().enumerate() {
             let t = s.pt[k];
             if i == j {

@@ -353,10 +353,13 @@ fn quadratic_membrane_equals_point_evaluation() {
         let cfg = Config::from_json(json).unwrap();
         let fast = Plate::new(&cfg);
         assert!(fast.quad.is_some(), "{json}: pair operators not used");
+        assert!(fast.quad.as_ref().unwrap().condensed.is_some(), "{json}: reduced pair operator not used");
+        let mut mid = fast.clone();
+        mid.quad.as_mut().unwrap().condensed = None;
         let mut slow = fast.clone();
         slow.quad = None;
         let n = fast.nd;
-        let (mut sf, mut ss) = (fast.scratch(), slow.scratch());
+        let (mut sf, mut sm, mut ss) = (fast.scratch(), mid.scratch(), slow.scratch());
         let mut seed = 7u64;
         let mut rnd = || {
             seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
@@ -368,17 +371,77 @@ fn quadratic_membrane_equals_point_evaluation() {
             let q: Vec<f64> = (0..n).map(|i| amp * rnd() / (1.0 + i as f64)).collect();
             let qd: Vec<f64> = (0..n).map(|_| rnd()).collect();
             let (w, wd) = (20.0 * rnd(), 50.0 * rnd());
-            let (mut af, mut asl) = (vec![0.0; n], vec![0.0; n]);
+            let (mut af, mut am, mut asl) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
             fast.accel(&q, &qd, w, wd, &mut sf, &mut af);
+            mid.accel(&q, &qd, w, wd, &mut sm, &mut am);
             slow.accel(&q, &qd, w, wd, &mut ss, &mut asl);
             let scale = asl.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            let d = af.iter().zip(&asl).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-            assert!(d <= 1e-10 * scale, "{json} trial {trial}: max diff {d:e} of {scale:e}");
+            for (what, a) in [("reduced", &af), ("pairs", &am)] {
+                let d = a.iter().zip(&asl).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                assert!(d <= 1e-10 * scale, "{json} trial {trial} {what}: max diff {d:e} of {scale:e}");
+            }
+            // the membrane force alone (without the linear terms that
+            // dominate q̈ at small amplitudes): reduced against pairs + points
+            let n3 = fast.asm.n3;
+            fast.quadratic_membrane_force(fast.quad.as_ref().unwrap(), &q[..n3], w, wd, &mut sf);
+            mid.quadratic_membrane_force(mid.quad.as_ref().unwrap(), &q[..n3], w, wd, &mut sm);
+            let scale = sm.f3.amax();
+            let d = (&sf.f3 - &sm.f3).amax();
+            assert!(scale > 0.0 && d <= 1e-9 * scale, "{json} trial {trial} membrane: max diff {d:e} of {scale:e}");
         }
     }
     // many transverse modes: the point evaluation is cheaper and stays
     let big = Plate::new(&Config::from_json(r#"{"level":"nonlinear","modes":{"transverse":[12,12]}}"#).unwrap());
     assert!(big.quad.is_none());
+}
+
+/// The nonlinear level's outputs through the condensed pair form (torque,
+/// H, J in the reduced coordinates z = [q3; q_i q_j; ω²; ω̇], U_m = ½cᵀHc +
+/// ½q_m0ᵀK q_m0) equal the point evaluation (condensation at the quadrature
+/// points) up to round-off, from small amplitudes to ten thicknesses.
+#[test]
+fn condensed_outputs_equal_point_evaluation() {
+    for json in [
+        r#"{"level":"nonlinear"}"#,
+        r#"{"level":"nonlinear","inplane":"immovable","modes":{"transverse":[2,3]},"hub":{"theta":0.4},"rotary_inertia":true}"#,
+        r#"{"level":"nonlinear","boundary":"cfff","modes":{"transverse":[3,2]},"hub":{"R":0.1,"theta":0.5},"plate":{"h":0.002}}"#,
+    ] {
+        let cfg = Config::from_json(json).unwrap();
+        let fast = Plate::new(&cfg);
+        assert!(fast.red.is_some(), "{json}: reduced coordinates not built");
+        let mut slow = fast.clone();
+        slow.quad = None;
+        slow.red = None;
+        let n = fast.nd;
+        let (mut sf, mut ss) = (fast.scratch(), slow.scratch());
+        let mut seed = 11u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        for trial in 0..5 {
+            let amp = cfg.plate.h * [0.01, 0.3, 1.0, 3.0, 10.0][trial];
+            let q: Vec<f64> = (0..n).map(|i| amp * rnd() / (1.0 + i as f64)).collect();
+            let qd: Vec<f64> = (0..n).map(|i| 300.0 * amp * rnd() / (1.0 + i as f64)).collect();
+            let (w, wd) = (40.0 * rnd(), 50.0 * rnd());
+            let a = fast.outputs(&q, &qd, w, wd, &mut sf);
+            let b = slow.outputs(&q, &qd, w, wd, &mut ss);
+            let pairs = [
+                ("tau_hub", a.tau_hub, b.tau_hub, b.tau_hub.abs().max(b.j_eff * wd.abs())),
+                // the 5-point stencil in ω̇ (step max(|ω̇|, 1)) loses ε·τ/step
+                ("j_eff", a.j_eff, b.j_eff, b.j_eff.abs().max(b.tau_hub.abs() / wd.abs().max(1.0))),
+                ("tau_state", a.tau_state, b.tau_state, b.tau_hub.abs().max(b.j_eff * wd.abs())),
+                ("h_axis", a.h_axis, b.h_axis, b.h_axis.abs()),
+                ("j_axis", a.j_axis, b.j_axis, b.j_axis.abs()),
+                ("kinetic", a.kinetic, b.kinetic, b.kinetic.abs()),
+                ("strain", a.strain, b.strain, b.strain.abs()),
+                ("jacobi", a.jacobi, b.jacobi, b.kinetic.abs() + b.strain.abs() + b.jacobi.abs()),
+            ];
+            for (what, x, y, scale) in pairs {
+                assert!(scale > 0.0 && (x - y).abs() <= 1e-9 * scale, "{json} trial {trial} {what}: {x:e} vs {y:e}");
+            }
+        }
+    }
 }
 
 /// Each output group computed alone equals the same fields of the full
