@@ -126,7 +126,7 @@ pub struct Sizes {
     /// Whether the level has in-plane fields (stiffened, nonlinear, full).
     pub has_inplane: bool,
     /// Pairs q_i q_j of the precomputed membrane operators of the nonlinear
-    /// level (0 where they are not used).
+    /// and full levels (0 where they are not used).
     pub pairs: usize,
     /// Whether those operators include the whole condensed membrane on the
     /// pairs, and the outputs its projection (`model::condensed_pays`).
@@ -159,12 +159,12 @@ impl Sizes {
         };
         let points = nx * ny;
         let rows = if cfg.rotary_inertia { 2 * points } else { points };
-        let pairs = if level == Level::Nonlinear && n3 > 0 && crate::model::quadratic_pays(n3, n1 + n2, points) {
-            n3 * (n3 + 1) / 2
-        } else {
-            0
+        let pairs = match level {
+            Level::Nonlinear if n3 > 0 && crate::model::quadratic_pays(n3, n1 + n2, points) => n3 * (n3 + 1) / 2,
+            Level::Full if crate::model::full_pairs_pay(n3, n1 + n2, points) => n3 * (n3 + 1) / 2,
+            _ => 0,
         };
-        let condensed = pairs > 0 && crate::model::condensed_pays(n3, n1 + n2, points);
+        let condensed = level == Level::Nonlinear && pairs > 0 && crate::model::condensed_pays(n3, n1 + n2, points);
         let mut legint = 0;
         let mut legint_degrees = 0;
         let fields: &[&crate::basis::FieldShapes] = if has_inplane { &[&sh.w3, &sh.w1, &sh.w2] } else { &[&sh.w3] };
@@ -411,7 +411,15 @@ pub fn rhs_work(s: &Sizes, cfg: &Config) -> Work {
             };
             base + membrane
         }
-        Level::Full => mv(nd) * (3.0 + damp) + mv(n3) + mv(nd) + 8.0 * p * n3 + 8.0 * p * nm + 25.0 * p + 8.0 * nd,
+        Level::Full => {
+            let membrane = if s.pairs > 0 {
+                let np = s.pairs as f64;
+                mv(nm) + 4.0 * nm * np + 2.0 * np * np + 7.0 * np + n3
+            } else {
+                8.0 * p * n3 + 8.0 * p * nm + 25.0 * p
+            };
+            mv(nd) * (3.0 + damp) + mv(n3) + mv(nd) + membrane + 8.0 * nd
+        }
     };
     Work::other(other)
 }
@@ -534,8 +542,11 @@ pub fn assembly_work(s: &Sizes) -> Work {
         w += stage::reduced(s);
     }
     if s.pairs > 0 {
-        w += stage::quad_pair(s) * s.pairs as f64 + stage::quad_solve(s);
-        if s.condensed {
+        w += stage::quad_pair(s) * s.pairs as f64;
+        if s.level == Level::Nonlinear {
+            w += stage::quad_solve(s);
+        }
+        if s.condensed || s.level == Level::Full {
             w += stage::quad_reduce(s);
         }
     }
@@ -563,7 +574,11 @@ fn memory(s: &Sizes) -> (f64, f64) {
     let nz = n3 + 2.0 + if s.condensed { f(s.pairs) } else { 0.0 };
     let red = if s.level == Level::Stiffened || s.condensed { 2.0 * nz * nz + 2.0 * nz + 4.0 } else { 0.0 };
     let np = f(s.pairs);
-    let quad = 2.0 * nm * np + 2.0 * np + if s.condensed { np * np + 2.0 * np } else { 0.0 };
+    let quad = if s.level == Level::Full {
+        nm * np + np * np + 2.0 * np
+    } else {
+        2.0 * nm * np + 2.0 * np + if s.condensed { np * np + 2.0 * np } else { 0.0 }
+    };
     let plate = 6.0 * nd * nd + 2.0 * nd + lin + red + quad;
     let retained = asm + plate;
 
@@ -590,10 +605,10 @@ fn memory(s: &Sizes) -> (f64, f64) {
     // the reduced inertia: P, Pᵀ and a dim z × nall product
     let reduced = if s.level == Level::Stiffened || s.condensed { asm + 13.0 * nd * nd + 3.0 * nz * n } else { 0.0 };
     // the pair operators: r and its solved copy, scratch
-    // (and, for the reduced form, the pair strains and resultants at the
-    // points, H, its transpose)
+    // (and, for H or the full level's G, the pair strains and resultants at
+    // the points, the matrix, its transpose)
     let pairs = if s.pairs > 0 {
-        let condensed = if s.condensed { 6.0 * p * np + 2.0 * np * np } else { 0.0 };
+        let condensed = if s.condensed || s.level == Level::Full { 6.0 * p * np + 2.0 * np * np } else { 0.0 };
         asm + 7.0 * nd * nd + 2.0 * nm * np + 20.0 * p + condensed
     } else {
         0.0
@@ -743,8 +758,8 @@ mod tests {
 
     /// More modes never cost less: every estimate is monotone in each mode
     /// count, at every level, for both boundary cases — except where the
-    /// nonlinear level stops building its pair operators (their size cap,
-    /// `quadratic_pays`), where the real assembly gets cheaper too, or their
+    /// nonlinear or full level stops building its pair operators (their size
+    /// caps, `quadratic_pays`, `full_pairs_pay`), where the rhs gets dearer, or their
     /// condensed form (`condensed_pays`), whose memory is gone.
     #[test]
     fn estimates_are_monotone_in_the_mode_counts() {
@@ -759,7 +774,10 @@ mod tests {
                         let tag = format!("{boundary:?} {level:?} {k}");
                         if p.sizes.pairs > 0 && e.sizes.pairs == 0 {
                             // the switch: the pair operators' assembly is gone
-                            assert!(e.assembly_s < p.assembly_s, "{tag}");
+                            // (at the full level a small share of it)
+                            if level == Level::Nonlinear {
+                                assert!(e.assembly_s < p.assembly_s, "{tag}");
+                            }
                             assert!(e.rhs_s > p.rhs_s, "{tag}: the point evaluation is dearer per rhs");
                             prev = Some(e);
                             continue;

@@ -33,7 +33,7 @@ pub use bounds::{Bounds, Violation};
 pub use modes::Frequencies;
 pub use ode::PlateSystem;
 pub use outputs::{OutputGroups, Outputs};
-pub(crate) use quadratic::{condensed_pays, quadratic_pays, Quadratic};
+pub(crate) use quadratic::{condensed_pays, full_pairs_pay, quadratic_pays, FullPairs, Quadratic};
 pub use torque_hub::{HubSolve, TorqueSystem};
 
 use crate::config::{Config, Level};
@@ -83,6 +83,9 @@ pub struct Plate {
     /// the products q_i q_j (see [`Quadratic`]), where that is cheaper than
     /// the point evaluation.
     quad: Option<Quadratic>,
+    /// Full level: the membrane on the pair products and q_m (see
+    /// [`FullPairs`]), where that is cheaper than the point evaluation.
+    fpairs: Option<FullPairs>,
 }
 
 /// Mass-type matrices projected on the reduced coordinates z of a level
@@ -256,6 +259,7 @@ impl Plate {
             has_damping: false,
             lin: None,
             red: None,
+            fpairs: None,
             quad: None,
             md,
             minv,
@@ -294,6 +298,9 @@ impl Plate {
                 p.red = Some(Reduced::project(&p.asm, Some(&q.s)));
                 progress.add(stage::reduced(&sizes));
             }
+        }
+        if level == Level::Full && n3 > 0 {
+            p.fpairs = FullPairs::build(&p, &sizes, progress);
         }
         p.set_damping_progress(cfg.damping.alpha, cfg.damping.beta, &sizes, progress);
         if p.minv.iter().any(|v| !v.is_finite()) {
@@ -423,6 +430,9 @@ impl Plate {
                 b += mat_bytes(&rd.h) + vec_bytes(&rd.bc) + vec_bytes(&rd.be);
             }
         }
+        if let Some(f) = &self.fpairs {
+            b += mat_bytes(&f.r) + mat_bytes(&f.g) + f.pairs.len() * std::mem::size_of::<(usize, usize)>();
+        }
         b
     }
 
@@ -431,6 +441,8 @@ impl Plate {
         let nm = self.asm.n1 + self.asm.n2;
         // all fields, or the reduced coordinates where longer
         let nz = self.asm.nall().max(self.red.as_ref().map_or(0, |r| r.fc.len()));
+        let npairs =
+            self.quad.as_ref().map(|q| q.pairs.len()).or(self.fpairs.as_ref().map(|f| f.pairs.len())).unwrap_or(0);
         Scratch {
             wx: vec![0.0; np],
             wy: vec![0.0; np],
@@ -451,8 +463,8 @@ impl Plate {
             qdda: DVector::zeros(nz),
             ta: DVector::zeros(nz),
             qdd: vec![0.0; self.nd],
-            pc: DVector::zeros(self.quad.as_ref().map_or(0, |q| q.pairs.len())),
-            pt: DVector::zeros(self.quad.as_ref().map_or(0, |q| q.pairs.len())),
+            pc: DVector::zeros(npairs),
+            pt: DVector::zeros(npairs),
             qdd_hub: vec![0.0; self.nd],
         }
     }
@@ -692,6 +704,12 @@ impl Plate {
                     self.weighted_resultants(s);
                     self.transverse_membrane_force(s);
                 }
+                s.force.rows_mut(0, n3).axpy(-1.0, &s.f3, 1.0);
+            }
+            Level::Full if self.fpairs.is_some() => {
+                let nm = nd - n3;
+                self.full_pairs_membrane_force(self.fpairs.as_ref().unwrap(), &q[..n3], &q[n3..], s);
+                s.force.rows_mut(n3, nm).axpy(-1.0, &s.fm, 1.0);
                 s.force.rows_mut(0, n3).axpy(-1.0, &s.f3, 1.0);
             }
             Level::Full => {

@@ -389,6 +389,14 @@ impl Plate {
                 let (x, y) = (w2, omega_dot);
                 0.5 * (k2[(0, 0)] * x * x + 2.0 * k2[(0, 1)] * x * y + k2[(1, 1)] * y * y) + 0.5 * s.pc.dot(&s.pt)
             }
+            Level::Full if self.fpairs.is_some() => {
+                // U_m = ½ q_mᵀ K_mm q_m + q_mᵀ r c + ½ cᵀ G c (`FullPairs`)
+                let fp = self.fpairs.as_ref().unwrap();
+                self.full_pairs_membrane_force(fp, &q[..n3], &q[n3..], s);
+                // s.fm = K_mm q_m + r c, s.pt = rᵀ q_m + G c, s.pc = c: each
+                // half carries half of the cross term q_mᵀ r c
+                0.5 * s.qm.dot(&s.fm) + 0.5 * s.pc.dot(&s.pt)
+            }
             Level::Nonlinear | Level::Full => {
                 if self.level == Level::Nonlinear {
                     self.condense(&q[..n3], omega, omega_dot, s);

@@ -61,73 +61,136 @@ pub(crate) fn condensed_pays(n3: usize, nm: usize, nq: usize) -> bool {
     quadratic_pays(n3, nm, nq) && 2 * np * np + 6 * np < 4 * nm * np + 8 * nq * n3 + 21 * nq && np * np <= 4_000_000
 }
 
+/// The pairs, r and (optionally) G of [`pair_tables`].
+type PairTables = (Vec<(usize, usize)>, DMatrix<f64>, Option<DMatrix<f64>>);
+
+/// The pairs (i ≤ j, ordered by j then i), `r` (n_m × n_p: column k is
+/// ∫ Bᵀ N(e_k) dA) and, if `keep`, G_kl = ∫ e_kᵀ C e_l dA (n_p × n_p,
+/// symmetric up to round-off) from the pair strains and their weighted resultants at the
+/// points.
+fn pair_tables(p: &Plate, keep: bool, sizes: &cost::Sizes, progress: &mut Progress) -> PairTables {
+    let a = &p.asm;
+    let (n3, nm, nq) = (a.n3, a.n1 + a.n2, a.pts.len());
+    let np = n3 * (n3 + 1) / 2;
+    let t3 = &a.t3;
+    let mut s = p.scratch();
+    let mut pairs = Vec::with_capacity(np);
+    let mut r = DMatrix::zeros(nm, np);
+    // the pair strains e_k and their weighted resultants at the points (columns)
+    let cols = if keep { np } else { 0 };
+    let (mut e, mut t) = ([(); 3].map(|_| DMatrix::zeros(nq, cols)), [(); 3].map(|_| DMatrix::zeros(nq, cols)));
+    for j in 0..n3 {
+        for i in 0..=j {
+            let k = pairs.len();
+            pairs.push((i, j));
+            for pt in 0..nq {
+                let (xi, yi, xj, yj) = (t3.dx[(pt, i)], t3.dy[(pt, i)], t3.dx[(pt, j)], t3.dy[(pt, j)]);
+                if i == j {
+                    s.ex[pt] = 0.5 * xi * xi;
+                    s.ey[pt] = 0.5 * yi * yi;
+                    s.gm[pt] = xi * yi;
+                } else {
+                    s.ex[pt] = xi * xj;
+                    s.ey[pt] = yi * yj;
+                    s.gm[pt] = xi * yj + xj * yi;
+                }
+            }
+            p.weighted_resultants(&mut s);
+            p.membrane_force(&s.tx, &s.ty, &s.txy, &mut s.fm);
+            r.column_mut(k).copy_from(&s.fm);
+            if keep {
+                for (m, v) in e.iter_mut().zip([&s.ex, &s.ey, &s.gm]) {
+                    m.column_mut(k).copy_from_slice(v);
+                }
+                for (m, v) in t.iter_mut().zip([&s.tx, &s.ty, &s.txy]) {
+                    m.column_mut(k).copy_from_slice(v);
+                }
+            }
+            progress.add(stage::quad_pair(sizes));
+        }
+    }
+    let g = keep.then(|| {
+        let mut g = DMatrix::zeros(np, np);
+        for (em, tm) in e.iter().zip(&t) {
+            g.gemm_tr(1.0, em, tm, 1.0);
+        }
+        g
+    });
+    (pairs, r, g)
+}
+
+/// A square matrix made exactly symmetric, (m + mᵀ)/2.
+fn symmetrised(mut m: DMatrix<f64>) -> DMatrix<f64> {
+    let t = m.transpose();
+    m += t;
+    m *= 0.5;
+    m
+}
+
 impl Quadratic {
     /// Built where [`quadratic_pays`].
     pub(super) fn build(p: &Plate, sizes: &cost::Sizes, progress: &mut Progress) -> Option<Quadratic> {
         let a = &p.asm;
         let (n3, nm, nq) = (a.n3, a.n1 + a.n2, a.pts.len());
-        let np = n3 * (n3 + 1) / 2;
         if !quadratic_pays(n3, nm, nq) {
             return None;
         }
         let chol = a.kmm_chol.as_ref()?;
-        let t3 = &a.t3;
-        let mut s = p.scratch();
-        let mut pairs = Vec::with_capacity(np);
-        let mut r = DMatrix::zeros(nm, np);
-        // the pair strains e_k and their weighted resultants at the points
-        // (columns), for G where the reduced form pays
         let reduce = condensed_pays(n3, nm, nq);
-        let cols = if reduce { np } else { 0 };
-        let (mut e, mut t) = ([(); 3].map(|_| DMatrix::zeros(nq, cols)), [(); 3].map(|_| DMatrix::zeros(nq, cols)));
-        for j in 0..n3 {
-            for i in 0..=j {
-                let k = pairs.len();
-                pairs.push((i, j));
-                for pt in 0..nq {
-                    let (xi, yi, xj, yj) = (t3.dx[(pt, i)], t3.dy[(pt, i)], t3.dx[(pt, j)], t3.dy[(pt, j)]);
-                    if i == j {
-                        s.ex[pt] = 0.5 * xi * xi;
-                        s.ey[pt] = 0.5 * yi * yi;
-                        s.gm[pt] = xi * yi;
-                    } else {
-                        s.ex[pt] = xi * xj;
-                        s.ey[pt] = yi * yj;
-                        s.gm[pt] = xi * yj + xj * yi;
-                    }
-                }
-                p.weighted_resultants(&mut s);
-                p.membrane_force(&s.tx, &s.ty, &s.txy, &mut s.fm);
-                r.column_mut(k).copy_from(&s.fm);
-                if reduce {
-                    for (m, v) in e.iter_mut().zip([&s.ex, &s.ey, &s.gm]) {
-                        m.column_mut(k).copy_from_slice(v);
-                    }
-                    for (m, v) in t.iter_mut().zip([&s.tx, &s.ty, &s.txy]) {
-                        m.column_mut(k).copy_from_slice(v);
-                    }
-                }
-                progress.add(stage::quad_pair(sizes));
-            }
-        }
+        let (pairs, r, g) = pair_tables(p, reduce, sizes, progress);
         let mut sm = r.clone();
         chol.solve_mut(&mut sm);
         progress.add(stage::quad_solve(sizes));
-        let condensed = reduce.then(|| {
-            // H = Σ_components Eᵀ T − rᵀ S
-            let mut h = DMatrix::zeros(np, np);
-            for (em, tm) in e.iter().zip(&t) {
-                h.gemm_tr(1.0, em, tm, 1.0);
-            }
+        let condensed = g.map(|mut h| {
+            // H = G − rᵀ S, symmetric in exact arithmetic (G and rᵀK⁻¹r are): kept so
             h.gemm_tr(-1.0, &r, &sm, 1.0);
-            // symmetric in exact arithmetic (G and rᵀK⁻¹r are): keep it so
-            let ht = h.transpose();
-            h += ht;
-            h *= 0.5;
+            let h = symmetrised(h);
             progress.add(stage::quad_reduce(sizes));
             Condensed { h, bc: r.tr_mul(&a.a_c), be: r.tr_mul(&a.a_e) }
         });
         Some(Quadratic { pairs, r, s: sm, condensed })
+    }
+}
+
+/// The `full` level's membrane on the pair products c_(ij) = q_i q_j of the
+/// transverse coordinates and the in-plane coordinates q_m themselves
+/// (docs/model.md §4.5): with `r` and G of [`Quadratic`] and [`Condensed`],
+/// the in-plane force is −∫ Bᵀ N = −(K_mm q_m + r c) and the transverse one
+/// f3_i = Σ_k (∂c_k/∂q_i) T_k with T = rᵀ q_m + G c (N/m), the strain energy
+/// U_m = ½ q_mᵀ K_mm q_m + q_mᵀ r c + ½ cᵀ G c. Exactly the point evaluation
+/// reorganised (N is linear in the strain): O(n_m² + n_m n_p + n_p²) per
+/// evaluation instead of O(N_q (n_m + n3)); built where [`full_pairs_pay`].
+#[derive(Clone, Debug)]
+pub(crate) struct FullPairs {
+    pub(super) pairs: Vec<(usize, usize)>,
+    pub(super) r: DMatrix<f64>,
+    pub(super) g: DMatrix<f64>,
+}
+
+/// Whether the full level uses [`FullPairs`] for n3 transverse and nm
+/// in-plane functions on nq points: when its evaluation,
+/// 2 n_m² + 4 n_m n_p + 2 n_p² + 7 n_p, is below the point evaluation's
+/// ≈ 8 N_q (n_m + n3) + 25 N_q, and r and G stay below 4e6 values each.
+pub(crate) fn full_pairs_pay(n3: usize, nm: usize, nq: usize) -> bool {
+    let np = n3 * (n3 + 1) / 2;
+    n3 > 0
+        && nm > 0
+        && 2 * nm * nm + 4 * nm * np + 2 * np * np + 7 * np < 8 * nq * (nm + n3) + 25 * nq
+        && nm * np <= 4_000_000
+        && np * np <= 4_000_000
+}
+
+impl FullPairs {
+    /// Built where [`full_pairs_pay`].
+    pub(super) fn build(p: &Plate, sizes: &cost::Sizes, progress: &mut Progress) -> Option<FullPairs> {
+        let a = &p.asm;
+        if !full_pairs_pay(a.n3, a.n1 + a.n2, a.pts.len()) || a.kmm.is_none() {
+            return None;
+        }
+        let (pairs, r, g) = pair_tables(p, true, sizes, progress);
+        let g = symmetrised(g?);
+        progress.add(stage::quad_reduce(sizes));
+        Some(FullPairs { pairs, r, g })
     }
 }
 
@@ -165,6 +228,31 @@ impl Plate {
         }
         // the pair forces: f3_i += Σ_k (∂c_k/∂q_i) T_k
         for (k, &(i, j)) in qd.pairs.iter().enumerate() {
+            let t = s.pt[k];
+            if i == j {
+                s.f3[i] += 2.0 * t * q3[i];
+            } else {
+                s.f3[i] += t * q3[j];
+                s.f3[j] += t * q3[i];
+            }
+        }
+    }
+
+    /// The membrane's forces of the `full` level through [`FullPairs`]:
+    /// the in-plane rows −(K_mm q_m + r c) into s.fm (negated: s.fm holds
+    /// K_mm q_m + r c) and the transverse ones into s.f3 (same values as the
+    /// point evaluation).
+    pub(super) fn full_pairs_membrane_force(&self, fp: &FullPairs, q3: &[f64], qm: &[f64], s: &mut Scratch) {
+        for (k, &(i, j)) in fp.pairs.iter().enumerate() {
+            s.pc[k] = q3[i] * q3[j];
+        }
+        s.qm.copy_from_slice(qm);
+        s.fm.gemv(1.0, self.asm.kmm.as_ref().unwrap(), &s.qm, 0.0);
+        s.fm.gemv(1.0, &fp.r, &s.pc, 1.0);
+        s.pt.gemv_tr(1.0, &fp.r, &s.qm, 0.0);
+        s.pt.gemv(1.0, &fp.g, &s.pc, 1.0);
+        s.f3.fill(0.0);
+        for (k, &(i, j)) in fp.pairs.iter().enumerate() {
             let t = s.pt[k];
             if i == j {
                 s.f3[i] += 2.0 * t * q3[i];

@@ -444,6 +444,61 @@ fn condensed_outputs_equal_point_evaluation() {
     }
 }
 
+/// The full level's membrane on the pair products and q_m ([`FullPairs`])
+/// gives the accelerations, the strain energy and every other output of the
+/// point evaluation, up to round-off, from small amplitudes to ten
+/// thicknesses; where it does not pay (many transverse modes) the point
+/// evaluation stays.
+#[test]
+fn full_pairs_equal_point_evaluation() {
+    for json in [
+        r#"{"level":"full","modes":{"transverse":[2,2],"inplane":[4,4]}}"#,
+        r#"{"level":"full","inplane":"immovable","modes":{"transverse":[2,3],"inplane":[5,4]},"hub":{"theta":0.4},"rotary_inertia":true}"#,
+        r#"{"level":"full","boundary":"cfff","modes":{"transverse":[3,2],"inplane":[4,3]},"hub":{"R":0.1},"plate":{"h":0.002}}"#,
+    ] {
+        let cfg = Config::from_json(json).unwrap();
+        let fast = Plate::new(&cfg);
+        assert!(fast.fpairs.is_some(), "{json}: pair form not used");
+        let mut slow = fast.clone();
+        slow.fpairs = None;
+        let (n, n3) = (fast.nd, fast.asm.n3);
+        let (mut sf, mut ss) = (fast.scratch(), slow.scratch());
+        let mut seed = 5u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        for trial in 0..5 {
+            let amp = cfg.plate.h * [0.01, 0.3, 1.0, 3.0, 10.0][trial];
+            // in-plane coordinates of the order of the von Kármán strains' response
+            let q: Vec<f64> = (0..n)
+                .map(|i| if i < n3 { amp * rnd() / (1.0 + i as f64) } else { amp * amp * rnd() / cfg.plate.a })
+                .collect();
+            let qd: Vec<f64> = (0..n).map(|i| 300.0 * q[i].abs() * rnd()).collect();
+            let (w, wd) = (40.0 * rnd(), 50.0 * rnd());
+            let (mut af, mut asl) = (vec![0.0; n], vec![0.0; n]);
+            fast.accel(&q, &qd, w, wd, &mut sf, &mut af);
+            slow.accel(&q, &qd, w, wd, &mut ss, &mut asl);
+            for (what, rows) in [("transverse", 0..n3), ("in-plane", n3..n)] {
+                let scale = asl[rows.clone()].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let d = rows.clone().fold(0.0f64, |m, i| m.max((af[i] - asl[i]).abs()));
+                assert!(scale > 0.0 && d <= 1e-9 * scale, "{json} trial {trial} {what} q̈: max diff {d:e} of {scale:e}");
+            }
+            let a = fast.outputs(&q, &qd, w, wd, &mut sf);
+            let b = slow.outputs(&q, &qd, w, wd, &mut ss);
+            for (what, x, y) in
+                [("strain", a.strain, b.strain), ("jacobi", a.jacobi, b.jacobi), ("tau_hub", a.tau_hub, b.tau_hub)]
+            {
+                let scale = b.strain.abs() + b.kinetic.abs() + y.abs();
+                assert!((x - y).abs() <= 1e-9 * scale, "{json} trial {trial} {what}: {x:e} vs {y:e}");
+            }
+        }
+    }
+    let big =
+        Plate::new(&Config::from_json(r#"{"level":"full","modes":{"transverse":[12,12],"inplane":[2,2]}}"#).unwrap());
+    assert!(big.fpairs.is_none());
+}
+
 /// Each output group computed alone equals the same fields of the full
 /// computation (bit for bit), and leaves the other fields NaN; at every level.
 #[test]
