@@ -826,6 +826,44 @@ mod tests {
         assert!(m.contains("hub.J_rotor") && m.contains("(0, 1e15]") && m.contains("kg.m2"), "{m}");
     }
 
+    /// Issue 9 item 3: the typed error (field + reason) displays the exact
+    /// texts the FMU log, the CLI and the Python tests have always shown.
+    #[test]
+    fn config_error_display_is_the_exact_text() {
+        let cases: &[(&str, &str, &str)] = &[
+            (
+                r#"{"hub":{"theta":4}}"#,
+                "hub.theta",
+                "configuration field `hub.theta`: value 4 is not allowed: must lie in [-pi, pi] rad",
+            ),
+            (
+                r#"{"modes":{"transverse":[0,3]}}"#,
+                "modes.transverse[0]",
+                "configuration field `modes.transverse[0]`: value 0 is not allowed: must lie in 1..=40",
+            ),
+            (
+                r#"{"boundary":"cfff","inplane":"fixed"}"#,
+                "inplane",
+                "configuration field `inplane`: value \"fixed\" is not allowed with boundary \"cfff\": a free edge cannot hold in-plane displacements; only \"root\"",
+            ),
+            (
+                "[]",
+                DOCUMENT,
+                "configuration: must be a JSON object ({\"level\": ..., \"modes\": {...}, ...}, `{}` for the defaults), not an array",
+            ),
+            (
+                r#"{"probe":[0.5,0]}"#,
+                "probe",
+                "configuration field `probe`: must be a JSON object ({...} with named fields), not an array",
+            ),
+        ];
+        for (json, field, text) in cases {
+            let e = Config::from_json(json).unwrap_err();
+            assert_eq!(e.field, *field, "{json}");
+            assert_eq!(e.to_string(), *text, "{json}");
+        }
+    }
+
     #[test]
     fn invalid_value_message_names_value_and_range() {
         let msg = Config::from_json(r#"{"material":{"nu":0.5}}"#).unwrap_err().to_string();

@@ -4,6 +4,24 @@
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
+/// Why a scene document (`plate simulate --scene`) is refused.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SceneError {
+    /// Not JSON, or not the shape of a scene (serde's message).
+    #[error("scene: {0}")]
+    Syntax(String),
+    /// A field's value is not allowed.
+    #[error("scene field `{field}`: {reason}")]
+    Field { field: &'static str, reason: String },
+    /// The columns of a table profile differ in length or are empty.
+    #[error("scene fields `t`, `omega`, `omega_dot`: need equal, non-zero lengths")]
+    TableLengths,
+}
+
+fn field(field: &'static str, reason: String) -> SceneError {
+    SceneError::Field { field, reason }
+}
+
 /// Hub motion as a function of time.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "profile", rename_all = "lowercase", deny_unknown_fields)]
@@ -52,12 +70,12 @@ impl Profile {
         }
     }
 
-    pub fn validate(&self) -> Result<(), String> {
-        let fin = |name: &str, v: f64| {
+    pub fn validate(&self) -> Result<(), SceneError> {
+        let fin = |name: &'static str, v: f64| {
             if v.is_finite() {
                 Ok(())
             } else {
-                Err(format!("scene field `{name}`: value {v} must be finite"))
+                Err(field(name, format!("value {v} must be finite")))
             }
         };
         match self {
@@ -65,16 +83,16 @@ impl Profile {
             Profile::Spinup { omega_s, t_ramp } => {
                 fin("omega_s", *omega_s)?;
                 if !(t_ramp.is_finite() && *t_ramp > 0.0) {
-                    return Err(format!("scene field `t_ramp`: value {t_ramp} must be > 0 s"));
+                    return Err(field("t_ramp", format!("value {t_ramp} must be > 0 s")));
                 }
                 Ok(())
             }
             Profile::Table { t, omega, omega_dot } => {
                 if t.is_empty() || t.len() != omega.len() || t.len() != omega_dot.len() {
-                    return Err("scene fields `t`, `omega`, `omega_dot`: need equal, non-zero lengths".into());
+                    return Err(SceneError::TableLengths);
                 }
                 if t.windows(2).any(|w| !(w[1] > w[0])) {
-                    return Err("scene field `t`: must be strictly increasing".into());
+                    return Err(field("t", "must be strictly increasing".into()));
                 }
                 for v in t.iter().chain(omega).chain(omega_dot) {
                     fin("t/omega/omega_dot", *v)?;
@@ -100,14 +118,14 @@ pub struct Scene {
 }
 
 impl Scene {
-    pub fn from_json(text: &str) -> Result<Scene, String> {
-        let s: Scene = serde_json::from_str(text).map_err(|e| format!("scene: {e}"))?;
+    pub fn from_json(text: &str) -> Result<Scene, SceneError> {
+        let s: Scene = serde_json::from_str(text).map_err(|e| SceneError::Syntax(e.to_string()))?;
         s.profile.validate()?;
         if !(s.t_end.is_finite() && s.t_end > 0.0) {
-            return Err(format!("scene field `t_end`: value {} must be > 0 s", s.t_end));
+            return Err(field("t_end", format!("value {} must be > 0 s", s.t_end)));
         }
         if !(s.dt_out.is_finite() && s.dt_out > 0.0 && s.dt_out <= s.t_end) {
-            return Err(format!("scene field `dt_out`: value {} must lie in (0, t_end] s", s.dt_out));
+            return Err(field("dt_out", format!("value {} must lie in (0, t_end] s", s.dt_out)));
         }
         Ok(s)
     }
@@ -121,6 +139,22 @@ impl Scene {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Issue 9 item 3: the typed scene errors display today's texts.
+    #[test]
+    fn scene_error_display_is_the_exact_text() {
+        let e = Scene::from_json(r#"{"profile":"constant","omega":1,"t_end":-1,"dt_out":0.1}"#).unwrap_err();
+        assert_eq!(e, SceneError::Field { field: "t_end", reason: "value -1 must be > 0 s".into() });
+        assert_eq!(e.to_string(), "scene field `t_end`: value -1 must be > 0 s");
+        let e =
+            Scene::from_json(r#"{"profile":"table","t":[0,1],"omega":[0],"omega_dot":[2,2],"t_end":1,"dt_out":0.1}"#)
+                .unwrap_err();
+        assert_eq!(e.to_string(), "scene fields `t`, `omega`, `omega_dot`: need equal, non-zero lengths");
+        let e = Scene::from_json(r#"{"profile":"spinup","omega_s":1,"t_ramp":0,"t_end":1,"dt_out":0.1}"#).unwrap_err();
+        assert_eq!(e.to_string(), "scene field `t_ramp`: value 0 must be > 0 s");
+        let e = Scene::from_json("{").unwrap_err();
+        assert!(matches!(e, SceneError::Syntax(_)) && e.to_string().starts_with("scene: "), "{e}");
+    }
 
     #[test]
     fn spinup_is_smooth_and_consistent() {
