@@ -172,6 +172,8 @@ impl std::fmt::Display for IntegrationError {
     }
 }
 
+impl std::error::Error for IntegrationError {}
+
 /// An integrator that owns the state `y(t)` and advances it.
 ///
 /// Every integrator embeds a [`StepState`] (t, y, step proposal,
