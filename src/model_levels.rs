@@ -105,10 +105,23 @@ pub fn candidate_config(base: &Config, c: Candidate) -> Config {
     cfg
 }
 
+/// Why a run of [`run`] or [`study`] failed: its configuration (exit
+/// status 3 of `plate recommend`) or the numerics (4).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Config(#[from] crate::config::ConfigError),
+    #[error(transparent)]
+    Assembly(#[from] crate::model::AssemblyError),
+    /// The integration of the candidate `label` (level and mode counts).
+    #[error("{label}: {source}")]
+    Integration { label: String, source: crate::integrators::IntegrationError },
+}
+
 /// Runs `cfg` through `scene` (up to `t_end`), sampling w_probe and τ at
 /// the scene's output interval.
-pub fn run(cfg: &Config, scene: &Scene, t_end: f64) -> Result<Run, String> {
-    cfg.validate().map_err(|e| e.to_string())?;
+pub fn run(cfg: &Config, scene: &Scene, t_end: f64) -> Result<Run, RunError> {
+    cfg.validate()?;
     let t0 = Instant::now();
     let plate = Plate::try_new(cfg)?;
     let assembly_s = t0.elapsed().as_secs_f64();
@@ -132,8 +145,10 @@ pub fn run(cfg: &Config, scene: &Scene, t_end: f64) -> Result<Run, String> {
         let t = if k == n { t_end } else { k as f64 * scene.dt_out };
         if k > 0 {
             let s = Instant::now();
-            sim.advance(&hub, t, u64::MAX / 4)
-                .map_err(|e| format!("{} {:?}: {e}", cfg.level.name(), cfg.modes.transverse))?;
+            sim.advance(&hub, t, u64::MAX / 4).map_err(|source| RunError::Integration {
+                label: format!("{} {:?}", cfg.level.name(), cfg.modes.transverse),
+                source,
+            })?;
             run_s += s.elapsed().as_secs_f64();
         }
         let (w, wd) = hub(t);
@@ -200,7 +215,7 @@ pub fn study(
     reference: Candidate,
     candidates: &[Candidate],
     mut progress: impl FnMut(&str),
-) -> Result<Study, String> {
+) -> Result<Study, RunError> {
     let rc = candidate_config(base, reference);
     let r = run(&rc, scene, t_end)?;
     progress(&format!(

@@ -514,7 +514,7 @@ fn recommend(a: RecommendArgs) -> Result<(), Fail> {
         .map_err(stdout_error)?;
     }
     let s = ml::study(&cfg, &scene, t_end, reference, &cands, |m| note(&format!("plate recommend: {m}")))
-        .map_err(Fail::Numerical)?;
+        .map_err(|e| Fail::Numerical(e.to_string()))?;
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     let mut lines = vec![format!(
         "reference: level {}, transverse {:?} ({} dofs), {:.3e} s per simulated s, {:.3e} operations per simulated s; scene up to t = {t_end} s",

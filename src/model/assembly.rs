@@ -222,15 +222,29 @@ pub(crate) fn point_counts(sh: &BasisShapes, has_inplane: bool, factor: usize) -
     (point_count(sh.w3.max_degree_x(), dmx) * factor.max(1), point_count(sh.w3.max_degree_y(), dmy) * factor.max(1))
 }
 
+/// Why a configuration that passed validation cannot be assembled (its
+/// parameters leave the range where the matrices are representable).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum AssemblyError {
+    #[error("the mass matrix is not positive definite (parameters out of a representable range)")]
+    MassNotPositiveDefinite,
+    #[error("the membrane stiffness is not positive definite (parameters out of a representable range)")]
+    MembraneNotPositiveDefinite,
+    #[error("assembly produced non-finite matrices (parameters out of a representable range)")]
+    NonFiniteMatrices,
+    #[error("the inverse mass matrix is not finite (parameters out of a representable range)")]
+    InverseMassNotFinite,
+}
+
 impl Assembly {
     /// Assemble for a configuration; `quad_factor` multiplies the point
     /// counts (1 = default; tests use 2 to check convergence).
-    pub fn new(cfg: &Config, quad_factor: usize) -> Result<Assembly, String> {
+    pub fn new(cfg: &Config, quad_factor: usize) -> Result<Assembly, AssemblyError> {
         Self::with_progress(cfg, quad_factor, &mut Progress::none())
     }
 
     /// As [`Assembly::new`], reporting progress after every stage.
-    pub fn with_progress(cfg: &Config, quad_factor: usize, progress: &mut Progress) -> Result<Assembly, String> {
+    pub fn with_progress(cfg: &Config, quad_factor: usize, progress: &mut Progress) -> Result<Assembly, AssemblyError> {
         let sizes = cost::Sizes::with_quadrature(cfg, quad_factor);
         let bases = Bases::new(cfg);
         progress.add(stage::bases(&sizes));
@@ -408,14 +422,14 @@ impl Assembly {
             asm.assemble_membrane(&sizes, progress)?;
         }
         if !(asm.m.iter().all(|v| v.is_finite()) && asm.kb.iter().all(|v| v.is_finite()) && asm.j0.is_finite()) {
-            return Err("assembly produced non-finite matrices (parameters out of a representable range)".into());
+            return Err(AssemblyError::NonFiniteMatrices);
         }
         Ok(asm)
     }
 
     /// Membrane stiffness, its factorisation, the prestress fields a_c, a_e
     /// and their geometric stiffness.
-    fn assemble_membrane(&mut self, sizes: &cost::Sizes, progress: &mut Progress) -> Result<(), String> {
+    fn assemble_membrane(&mut self, sizes: &cost::Sizes, progress: &mut Progress) -> Result<(), AssemblyError> {
         let (t1, t2) = (self.t1.as_ref().unwrap(), self.t2.as_ref().unwrap());
         let (n1, n2, n3) = (self.n1, self.n2, self.n3);
         let nm = n1 + n2;
@@ -438,8 +452,7 @@ impl Assembly {
         let kmm = &kxx + &kyy + (&kxy + kxy.transpose()) * nu + kgg * (0.5 * (1.0 - nu));
         drop((kxx, kyy, kxy));
         let kmm = (&kmm + kmm.transpose()) * 0.5;
-        let chol = Cholesky::new(kmm.clone())
-            .ok_or("the membrane stiffness is not positive definite (parameters out of a representable range)")?;
+        let chol = Cholesky::new(kmm.clone()).ok_or(AssemblyError::MembraneNotPositiveDefinite)?;
         progress.add(stage::membrane_factor(sizes));
         let fcm = self.fc.rows(n3, nm).into_owned();
         let fem = self.fe.rows(n3, nm).into_owned();

@@ -28,7 +28,7 @@ mod outputs;
 mod quadratic;
 pub mod torque_hub;
 
-pub use assembly::Assembly;
+pub use assembly::{Assembly, AssemblyError};
 pub use bounds::{Bounds, Violation};
 pub use modes::Frequencies;
 pub use ode::PlateSystem;
@@ -158,7 +158,7 @@ impl Plate {
 
     /// As [`Plate::new`], reporting a failed assembly (singular mass or
     /// membrane stiffness, non-finite values) instead of panicking.
-    pub fn try_new(cfg: &Config) -> Result<Plate, String> {
+    pub fn try_new(cfg: &Config) -> Result<Plate, AssemblyError> {
         Self::build(cfg, 1, &mut Progress::none())
     }
 
@@ -166,11 +166,11 @@ impl Plate {
     /// stage of the assembly (fractions of the estimated time,
     /// [`cost::assembly_work`], ending at 1). The result is the same as
     /// without the hook.
-    pub fn try_new_with_progress(cfg: &Config, hook: &dyn Fn(f64)) -> Result<Plate, String> {
+    pub fn try_new_with_progress(cfg: &Config, hook: &dyn Fn(f64)) -> Result<Plate, AssemblyError> {
         Self::build(cfg, 1, &mut Progress::new(cfg, 1, Some(hook)))
     }
 
-    fn build(cfg: &Config, factor: usize, progress: &mut Progress) -> Result<Plate, String> {
+    fn build(cfg: &Config, factor: usize, progress: &mut Progress) -> Result<Plate, AssemblyError> {
         let asm = Assembly::with_progress(cfg, factor, progress)?;
         let sizes = cost::Sizes::with_quadrature(cfg, factor);
         let level = cfg.level;
@@ -185,10 +185,7 @@ impl Plate {
         let md = block(&asm.m);
         let md = (&md + md.transpose()) * 0.5;
         let minv = if nd > 0 {
-            let chol = md
-                .clone()
-                .cholesky()
-                .ok_or("the mass matrix is not positive definite (parameters out of a representable range)")?;
+            let chol = md.clone().cholesky().ok_or(AssemblyError::MassNotPositiveDefinite)?;
             progress.add(stage::dynamic_blocks(&sizes));
             // M⁻¹ by solves on column blocks of I: each column's solve is
             // independent, so this is `chol.inverse()` bit for bit
@@ -277,7 +274,7 @@ impl Plate {
         }
         p.set_damping_progress(cfg.damping.alpha, cfg.damping.beta, &sizes, progress);
         if p.minv.iter().any(|v| !v.is_finite()) {
-            return Err("the inverse mass matrix is not finite (parameters out of a representable range)".into());
+            return Err(AssemblyError::InverseMassNotFinite);
         }
         Ok(p)
     }
