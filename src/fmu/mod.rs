@@ -6,6 +6,35 @@
 pub mod motor;
 pub mod plate;
 
+use fmi2_layer::model::ModelError;
+
+// The adapters' conversions of the physics' typed errors into the layer's
+// ModelError (whose kind the layer maps to the fmi2Status, in
+// `fmi2_layer::failure`); the texts are the errors' Display.
+
+/// An invalid configuration (a parameter set, the packed document): fmi2Error.
+impl From<crate::config::ConfigError> for ModelError {
+    fn from(e: crate::config::ConfigError) -> Self {
+        ModelError::Error(e.to_string())
+    }
+}
+
+/// Parameters the drive refuses: fmi2Error.
+impl From<crate::drive::ParameterError> for ModelError {
+    fn from(e: crate::drive::ParameterError) -> Self {
+        ModelError::Error(e.to_string())
+    }
+}
+
+/// A failed integration: the integrators roll the state back to where the
+/// call started, so the model is unchanged, but the run cannot go on as
+/// asked: a terminating discard (fmi2Discard, StepFailed in fmi2DoStep).
+impl From<crate::integrators::IntegrationError> for ModelError {
+    fn from(e: crate::integrators::IntegrationError) -> Self {
+        ModelError::Terminate(e.to_string())
+    }
+}
+
 /// A GUID in the 8-4-4-4-12 form from two FNV-1a hashes of `text`: any
 /// change of the text changes it.
 pub fn guid_of(text: &str) -> String {

@@ -44,6 +44,7 @@
 
 #![allow(clippy::missing_safety_doc, clippy::too_many_arguments, non_upper_case_globals)]
 
+use super::failure::{failure, Context};
 use super::fmustate::*;
 use super::instance::{allowed, FmuType, Instance, MachineState, Rule, COMM_POINT_TOLERANCE, INSTANCE_TAG};
 use super::log::*;
@@ -206,10 +207,10 @@ pub unsafe fn instantiate<M: FmuModel>(
         return std::ptr::null_mut();
     }
     let cb: fmi2CallbackFunctions = *functions;
-    let r = catch_unwind(AssertUnwindSafe(|| -> Result<fmi2Component, (CString, String)> {
+    let r = catch_unwind(AssertUnwindSafe(|| -> Result<fmi2Component, (CString, fmi2Status, String)> {
         let name_c = opt_str(instance_name);
         let name = name_c.map(|n| n.to_owned()).unwrap_or_default();
-        let fail = |msg: String| Err((name.clone(), msg));
+        let fail = |msg: String| Err((name.clone(), fmi2Error, msg));
         match name_c {
             None => return fail(format!("{F}: instanceName is NULL")),
             Some(n) if n.to_bytes().is_empty() => return fail(format!("{F}: instanceName is empty")),
@@ -238,7 +239,8 @@ pub unsafe fn instantiate<M: FmuModel>(
         let model = match M::instantiate(&dir) {
             Ok(m) => m,
             Err(e) => {
-                return fail(format!("{F}: cannot instantiate the model from resources '{}': {e}", dir.display()))
+                let f = failure(Context::Instantiate { resources: &dir }, &e);
+                return Err((name.clone(), f.status, f.text));
             }
         };
         let own = &model.info().guid;
@@ -274,9 +276,9 @@ pub unsafe fn instantiate<M: FmuModel>(
     }));
     match r {
         Ok(Ok(c)) => c,
-        Ok(Err((name, msg))) => {
+        Ok(Err((name, status, msg))) => {
             let _ = catch_unwind(AssertUnwindSafe(|| {
-                call_logger(&cb, &name, fmi2Error, LOG_CATEGORIES[CAT_ERROR].0, &msg)
+                call_logger(&cb, &name, status, LOG_CATEGORIES[category_for(status)].0, &msg)
             }));
             std::ptr::null_mut()
         }
@@ -337,7 +339,7 @@ pub unsafe fn setup_experiment<M: FmuModel>(
         }
         match inst.model.setup_experiment(start_time, stop, tol) {
             Ok(()) => fmi2OK,
-            Err(e) => inst.error(&format!("{F}: {e}")),
+            Err(e) => inst.refuse(Context::Call(F), &e),
         }
     })
 }
@@ -352,10 +354,7 @@ pub unsafe fn enter_initialization_mode<M: FmuModel>(c: fmi2Component) -> fmi2St
                 inst.state = MachineState::InitializationMode;
                 fmi2OK
             }
-            Err(e) => {
-                inst.state = MachineState::Error;
-                inst.error(&format!("{F}: {e}"))
-            }
+            Err(e) => inst.refuse(Context::Call(F), &e),
         }
     })
 }
@@ -375,10 +374,7 @@ pub unsafe fn exit_initialization_mode<M: FmuModel>(c: fmi2Component) -> fmi2Sta
                 inst.last_step_status = fmi2OK;
                 fmi2OK
             }
-            Err(e) => {
-                inst.state = MachineState::Error;
-                inst.error(&format!("{F}: {e}"))
-            }
+            Err(e) => inst.refuse(Context::Call(F), &e),
         }
     })
 }
@@ -394,10 +390,7 @@ pub unsafe fn terminate<M: FmuModel>(c: fmi2Component) -> fmi2Status {
                 inst.state = MachineState::Terminated;
                 fmi2OK
             }
-            Err(e) => {
-                inst.state = MachineState::Error;
-                inst.error(&format!("{F}: {e}"))
-            }
+            Err(e) => inst.refuse(Context::Call(F), &e),
         }
     })
 }
@@ -417,10 +410,7 @@ pub unsafe fn reset<M: FmuModel>(c: fmi2Component) -> fmi2Status {
                 inst.failure = None;
                 fmi2OK
             }
-            Err(e) => {
-                inst.state = MachineState::Error;
-                inst.error(&format!("{F}: {e}"))
-            }
+            Err(e) => inst.refuse(Context::Call(F), &e),
         }
     })
 }
@@ -436,7 +426,7 @@ unsafe fn get_values<M: FmuModel, T>(
     vr: *const fmi2ValueReference,
     nvr: usize,
     value: *mut T,
-    mut get: impl FnMut(&mut Instance<M>, usize, u32) -> Result<(), String>,
+    mut get: impl FnMut(&mut Instance<M>, usize, u32) -> Result<(), ModelError>,
 ) -> fmi2Status {
     with_instance::<M>(c, fname, allowed::GET_VALUES, |inst| {
         let (Some(vrs), Some(_)) = (slice_in(vr, nvr), slice_out(value, nvr)) else {
@@ -450,7 +440,7 @@ unsafe fn get_values<M: FmuModel, T>(
         for (i, &r) in vrs.iter().enumerate() {
             if let Err(e) = get(inst, i, r) {
                 let name = inst.variable(ty, r).map(|v| v.name.clone()).unwrap_or_default();
-                return inst.error(&format!("{fname}: variable '{name}' (vr {r}): {e}"));
+                return inst.refuse(Context::Variable { call: fname, name: &name, vr: r }, &e);
             }
         }
         fmi2OK
@@ -472,7 +462,8 @@ pub unsafe fn get_real<M: FmuModel>(
             return Err(format!(
                 "the value at t = {:e} s is {v}, not finite: the model's state has left the range where its outputs mean something",
                 inst.model.time()
-            ));
+            )
+            .into());
         }
         *value.add(i) = v;
         Ok(())
@@ -537,7 +528,7 @@ unsafe fn set_values<M: FmuModel, T: Copy>(
     nvr: usize,
     value: *const T,
     check: impl Fn(&Variable, T) -> Result<(), String>,
-    set: impl Fn(&mut M, u32, T) -> Result<(), String>,
+    set: impl Fn(&mut M, u32, T) -> Result<(), ModelError>,
 ) -> fmi2Status {
     let rule = if ty == VarType::Real { allowed::SET_REAL } else { allowed::SET_VALUES };
     with_instance::<M>(c, fname, rule, |inst| {
@@ -560,7 +551,7 @@ unsafe fn set_values<M: FmuModel, T: Copy>(
         for (&r, &x) in vrs.iter().zip(vals) {
             if let Err(e) = set(&mut inst.model, r, x) {
                 let name = inst.variable(ty, r).map(|v| v.name.clone()).unwrap_or_default();
-                return inst.error(&format!("{fname}: variable '{name}' (vr {r}): {e}"));
+                return inst.refuse(Context::Variable { call: fname, name: &name, vr: r }, &e);
             }
         }
         inst.info(|| format!("{fname}: {nvr} value(s) set"));
@@ -958,7 +949,7 @@ pub unsafe fn get_directional_derivative<M: FmuModel>(
                 inst.info(|| format!("{F}: {n_unknown} unknown(s) along {n_known} known(s)"));
                 fmi2OK
             }
-            Err(e) => inst.error(&format!("{F}: {e}")),
+            Err(e) => inst.refuse(Context::Call(F), &e),
         }
     })
 }
@@ -1034,26 +1025,7 @@ pub unsafe fn do_step<M: FmuModel>(
                 inst.last_step_status = fmi2OK;
                 fmi2OK
             }
-            Err(ModelError::Discard(m)) => {
-                inst.last_step_status = fmi2Discard;
-                inst.log(fmi2Discard, &format!("{F}: step from t={t} with h={h} discarded: {m}"));
-                fmi2Discard
-            }
-            Err(ModelError::Terminate(m)) => {
-                let msg = format!(
-                    "{F}: step from t={t} with h={h} discarded and the simulation cannot go on (fmi2Terminated = true; the FMU holds its state at t={tm}): {m}"
-                );
-                inst.last_step_status = fmi2Discard;
-                inst.state = MachineState::StepFailed;
-                inst.log(fmi2Discard, &msg);
-                inst.failure = Some(msg);
-                fmi2Discard
-            }
-            Err(ModelError::Error(m)) => {
-                inst.last_step_status = fmi2Error;
-                inst.state = MachineState::Error;
-                inst.error(&format!("{F}: step from t={t} with h={h} failed: {m}"))
-            }
+            Err(e) => inst.refuse(Context::Step { t, h, held: tm }, &e),
         }
     })
 }
@@ -1188,10 +1160,7 @@ pub unsafe fn enter_event_mode<M: FmuModel>(c: fmi2Component) -> fmi2Status {
                 inst.state = MachineState::EventMode;
                 fmi2OK
             }
-            Err(e) => {
-                inst.state = MachineState::Error;
-                inst.error(&format!("{F}: {e}"))
-            }
+            Err(e) => inst.refuse(Context::Call(F), &e),
         }
     })
 }
@@ -1226,10 +1195,7 @@ pub unsafe fn new_discrete_states<M: FmuModel>(c: fmi2Component, event_info: *mu
                 inst.info(|| format!("{F}: t={}, {ei:?}", inst.model.time()));
                 fmi2OK
             }
-            Err(e) => {
-                inst.state = MachineState::Error;
-                inst.error(&format!("{F}: {e}"))
-            }
+            Err(e) => inst.refuse(Context::Call(F), &e),
         }
     })
 }
@@ -1244,10 +1210,7 @@ pub unsafe fn enter_continuous_time_mode<M: FmuModel>(c: fmi2Component) -> fmi2S
                 inst.state = MachineState::ContinuousTimeMode;
                 fmi2OK
             }
-            Err(e) => {
-                inst.state = MachineState::Error;
-                inst.error(&format!("{F}: {e}"))
-            }
+            Err(e) => inst.refuse(Context::Call(F), &e),
         }
     })
 }
@@ -1272,10 +1235,7 @@ pub unsafe fn completed_integrator_step<M: FmuModel>(
                 *terminate_simulation = if ev.terminate_simulation { fmi2True } else { fmi2False };
                 fmi2OK
             }
-            Err(e) => {
-                inst.state = MachineState::Error;
-                inst.error(&format!("{F}: {e}"))
-            }
+            Err(e) => inst.refuse(Context::Call(F), &e),
         }
     })
 }
@@ -1292,7 +1252,7 @@ pub unsafe fn set_time<M: FmuModel>(c: fmi2Component, time: fmi2Real) -> fmi2Sta
                 inst.info(|| format!("{F}: t={time}"));
                 fmi2OK
             }
-            Err(e) => inst.error(&format!("{F}: {e}")),
+            Err(e) => inst.refuse(Context::Call(F), &e),
         }
     })
 }
@@ -1317,7 +1277,7 @@ pub unsafe fn set_continuous_states<M: FmuModel>(c: fmi2Component, x: *const fmi
                 inst.info(|| format!("{F}: {nx} states set"));
                 fmi2OK
             }
-            Err(e) => inst.error(&format!("{F}: {e}")),
+            Err(e) => inst.refuse(Context::Call(F), &e),
         }
     })
 }
@@ -1347,15 +1307,8 @@ pub unsafe fn get_derivatives<M: FmuModel>(c: fmi2Component, derivatives: *mut f
                 }
                 fmi2OK
             }
-            Err(ModelError::Discard(m)) => {
-                inst.log(fmi2Discard, &format!("{F}: {m}"));
-                fmi2Discard
-            }
             // Model Exchange has no StepFailed: a model that cannot go on is an error.
-            Err(ModelError::Terminate(m)) | Err(ModelError::Error(m)) => {
-                inst.state = MachineState::Error;
-                inst.error(&format!("{F}: {m}"))
-            }
+            Err(e) => inst.refuse(Context::Call(F), &e),
         }
     })
 }
@@ -1378,7 +1331,7 @@ pub unsafe fn get_event_indicators<M: FmuModel>(
         };
         match inst.model.get_event_indicators(z) {
             Ok(()) => fmi2OK,
-            Err(e) => inst.error(&format!("{F}: {e}")),
+            Err(e) => inst.refuse(Context::Call(F), &e),
         }
     })
 }
@@ -1403,7 +1356,7 @@ pub unsafe fn get_continuous_states<M: FmuModel>(c: fmi2Component, x: *mut fmi2R
                 )),
                 None => fmi2OK,
             },
-            Err(e) => inst.error(&format!("{F}: {e}")),
+            Err(e) => inst.refuse(Context::Call(F), &e),
         }
     })
 }
@@ -1437,7 +1390,7 @@ pub unsafe fn get_nominals_of_continuous_states<M: FmuModel>(
                 }
                 fmi2OK
             }
-            Err(e) => inst.error(&format!("{F}: {e}")),
+            Err(e) => inst.refuse(Context::Call(F), &e),
         }
     })
 }

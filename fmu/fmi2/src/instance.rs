@@ -2,6 +2,7 @@
 //! (state machine, callbacks, logging). Nothing is global: several instances,
 //! also on several threads, never share mutable data.
 
+use super::failure::{failure, Context, Next};
 use super::log::*;
 use super::model::*;
 use super::types::*;
@@ -301,6 +302,27 @@ impl<M: FmuModel> Instance<M> {
     pub fn error(&self, msg: &str) -> fmi2Status {
         self.log(fmi2Status::fmi2Error, msg);
         fmi2Status::fmi2Error
+    }
+
+    /// The model refused in `ctx`: log the text of [`failure`] with its
+    /// status, move to its next state and return the status. fmi2DoStep's
+    /// refusals also set the status fmi2GetStatus(fmi2DoStepStatus) reports.
+    pub fn refuse(&mut self, ctx: Context<'_>, e: &ModelError) -> fmi2Status {
+        let f = failure(ctx, e);
+        if let Context::Step { .. } = ctx {
+            self.last_step_status = f.status;
+        }
+        match f.next {
+            Next::Unchanged => {}
+            Next::Error => self.state = MachineState::Error,
+            Next::StepFailed => self.state = MachineState::StepFailed,
+            Next::Fatal => self.state = MachineState::Fatal,
+        }
+        self.log(f.status, &f.text);
+        if f.next == Next::StepFailed {
+            self.failure = Some(f.text);
+        }
+        f.status
     }
 
     /// fmi2Error plus "fname: not available for a ... instance" if the

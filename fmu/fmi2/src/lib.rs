@@ -26,6 +26,7 @@
 
 pub mod api;
 pub mod archive;
+pub mod failure;
 pub mod fmustate;
 pub mod instance;
 pub mod log;

@@ -157,29 +157,58 @@ pub enum StepOutcome {
     Done,
 }
 
-/// Why a model refused an operation.
-#[derive(Clone, Debug, PartialEq)]
+/// Why a model refused an operation: what the model returns from every
+/// [`FmuModel`] method (but the FMU-state ones) and from its table's
+/// accessors. The kind decides the fmi2Status and the instance's next
+/// state, the text is the reason logged; [`crate::failure::failure`] maps
+/// both, in one place.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ModelError {
     /// fmi2Discard: the step was not done and the model is unchanged from
     /// before the call; a shorter step may succeed (fmi2Terminated stays
     /// false).
+    #[error("{0}")]
     Discard(String),
     /// fmi2Discard, and the simulation cannot go on: the model is unchanged
     /// from before the call (its state is that of the last successful
     /// time), fmi2GetBooleanStatus(fmi2Terminated) is true and the instance
     /// goes to state StepFailed (the standard's `slaveStepFailed`), where
     /// only the status functions, fmi2Terminate, fmi2Reset, the FMU-state
-    /// functions and fmi2FreeInstance are allowed.
+    /// functions and fmi2FreeInstance are allowed. Outside fmi2DoStep (Model
+    /// Exchange has no StepFailed) it is an fmi2Error.
+    #[error("{0}")]
     Terminate(String),
-    /// fmi2Error.
+    /// fmi2Error: the call failed (bad value, model cannot be built, ...);
+    /// the instance goes to state Error.
+    #[error("{0}")]
     Error(String),
+    /// fmi2Fatal: the model is corrupted beyond repair (an internal
+    /// invariant broke); the instance goes to state Fatal, from which only
+    /// fmi2FreeInstance leads on.
+    #[error("{0}")]
+    Fatal(String),
 }
 
-impl std::fmt::Display for ModelError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+impl ModelError {
+    /// The reason, whatever the kind.
+    pub fn reason(&self) -> &str {
         match self {
-            ModelError::Discard(m) | ModelError::Terminate(m) | ModelError::Error(m) => f.write_str(m),
+            ModelError::Discard(m) | ModelError::Terminate(m) | ModelError::Error(m) | ModelError::Fatal(m) => m,
         }
+    }
+}
+
+/// A plain reason is an fmi2Error.
+impl From<String> for ModelError {
+    fn from(m: String) -> Self {
+        ModelError::Error(m)
+    }
+}
+
+/// A plain reason is an fmi2Error.
+impl From<&str> for ModelError {
+    fn from(m: &str) -> Self {
+        ModelError::Error(m.to_string())
     }
 }
 
@@ -213,7 +242,7 @@ pub trait FmuModel: Sized + Send + 'static {
     /// Build the model from the FMU's `resources/` folder (already decoded from
     /// the resource URI). The GUID check is done by the layer against
     /// `info().guid`.
-    fn instantiate(resources: &Path) -> Result<Self, String>;
+    fn instantiate(resources: &Path) -> Result<Self, ModelError>;
 
     /// The variable table with its accessors and the structure (stable for
     /// the life of the instance).
@@ -225,13 +254,13 @@ pub trait FmuModel: Sized + Send + 'static {
     }
 
     /// Back to the state right after `instantiate` (fmi2Reset).
-    fn reset(&mut self) -> Result<(), String>;
+    fn reset(&mut self) -> Result<(), ModelError>;
 
     /// fmi2SetupExperiment: start time, optional stop time, optional tolerance.
-    fn setup_experiment(&mut self, start: f64, stop: Option<f64>, tolerance: Option<f64>) -> Result<(), String>;
-    fn enter_initialization(&mut self) -> Result<(), String>;
+    fn setup_experiment(&mut self, start: f64, stop: Option<f64>, tolerance: Option<f64>) -> Result<(), ModelError>;
+    fn enter_initialization(&mut self) -> Result<(), ModelError>;
     /// Parameters are final from here on: assemble, compute initial outputs.
-    fn exit_initialization(&mut self) -> Result<(), String>;
+    fn exit_initialization(&mut self) -> Result<(), ModelError>;
 
     /// Current model time.
     fn time(&self) -> f64;
@@ -248,7 +277,7 @@ pub trait FmuModel: Sized + Send + 'static {
     fn restore_state(&mut self, bytes: &[u8]) -> Result<(), String>;
 
     /// fmi2Terminate: the simulation is over (values can still be read).
-    fn terminate(&mut self) -> Result<(), String> {
+    fn terminate(&mut self) -> Result<(), ModelError> {
         Ok(())
     }
 
@@ -281,17 +310,17 @@ pub trait FmuModel: Sized + Send + 'static {
     }
 
     /// fmi2SetTime: the independent variable from here on.
-    fn set_time(&mut self, _t: f64) -> Result<(), String> {
+    fn set_time(&mut self, _t: f64) -> Result<(), ModelError> {
         Err("Model Exchange is not supported by this model".into())
     }
 
     /// fmi2GetContinuousStates: x in the order of `info().derivatives`.
-    fn get_continuous_states(&mut self, _x: &mut [f64]) -> Result<(), String> {
+    fn get_continuous_states(&mut self, _x: &mut [f64]) -> Result<(), ModelError> {
         Err("Model Exchange is not supported by this model".into())
     }
 
     /// fmi2SetContinuousStates.
-    fn set_continuous_states(&mut self, _x: &[f64]) -> Result<(), String> {
+    fn set_continuous_states(&mut self, _x: &[f64]) -> Result<(), ModelError> {
         Err("Model Exchange is not supported by this model".into())
     }
 
@@ -300,14 +329,14 @@ pub trait FmuModel: Sized + Send + 'static {
     /// with other states (a smaller step); `Err(Error)`: the instance goes
     /// to state Error.
     fn get_derivatives(&mut self, _dx: &mut [f64]) -> Result<(), ModelError> {
-        Err(ModelError::Error("Model Exchange is not supported by this model".into()))
+        Err("Model Exchange is not supported by this model".into())
     }
 
     /// fmi2GetNominalsOfContinuousStates: a typical magnitude of each state
     /// (> 0; masters scale absolute tolerances with it). Default: the
     /// `nominal` of each state variable in the table (the variable whose
     /// derivative ModelStructure/Derivatives lists), 1 where none is given.
-    fn get_nominals(&mut self, nominals: &mut [f64]) -> Result<(), String> {
+    fn get_nominals(&mut self, nominals: &mut [f64]) -> Result<(), ModelError> {
         let table = self.table();
         for (n, d) in nominals.iter_mut().zip(&table.info().derivatives) {
             let state = table.variable(VarType::Real, d.vr).and_then(|v| v.derivative);
@@ -317,27 +346,27 @@ pub trait FmuModel: Sized + Send + 'static {
     }
 
     /// fmi2GetEventIndicators (none by default).
-    fn get_event_indicators(&mut self, _z: &mut [f64]) -> Result<(), String> {
+    fn get_event_indicators(&mut self, _z: &mut [f64]) -> Result<(), ModelError> {
         Ok(())
     }
 
     /// fmi2EnterEventMode.
-    fn enter_event_mode(&mut self) -> Result<(), String> {
+    fn enter_event_mode(&mut self) -> Result<(), ModelError> {
         Ok(())
     }
 
     /// fmi2NewDiscreteStates (default: nothing happens at events).
-    fn new_discrete_states(&mut self) -> Result<EventInfo, String> {
+    fn new_discrete_states(&mut self) -> Result<EventInfo, ModelError> {
         Ok(EventInfo::default())
     }
 
     /// fmi2EnterContinuousTimeMode.
-    fn enter_continuous_time_mode(&mut self) -> Result<(), String> {
+    fn enter_continuous_time_mode(&mut self) -> Result<(), ModelError> {
         Ok(())
     }
 
     /// fmi2CompletedIntegratorStep (default: no step events).
-    fn completed_integrator_step(&mut self) -> Result<StepEvent, String> {
+    fn completed_integrator_step(&mut self) -> Result<StepEvent, ModelError> {
         Ok(StepEvent::default())
     }
 
@@ -360,7 +389,7 @@ pub trait FmuModel: Sized + Send + 'static {
         _knowns: &[u32],
         _dv_known: &[f64],
         _dv_unknown: &mut [f64],
-    ) -> Result<(), String> {
+    ) -> Result<(), ModelError> {
         Err("directional derivatives are not provided by this model".into())
     }
 }

@@ -5,19 +5,19 @@
 //! tools (CSV columns, documentation) read it; nothing about a variable is
 //! written in a second place.
 
-use crate::model::{Causality, Dependency, Initial, ModelInfo, VarKind, VarType, Variability, Variable};
+use crate::model::{Causality, Dependency, Initial, ModelError, ModelInfo, VarKind, VarType, Variability, Variable};
 use std::collections::HashMap;
 
 /// Reads the variable of a row: `get(model, index)`, `index` = the row's
 /// [`Row::index`] (e.g. `i` of `q[i]`, so that one function serves an
 /// array of variables).
-pub type Getter<M, T> = fn(&mut M, usize) -> Result<T, String>;
+pub type Getter<M, T> = fn(&mut M, usize) -> Result<T, ModelError>;
 /// Writes it: `set(model, index, value)`. Values reaching a setter are
 /// finite (Real) and the variable may be set in the current state; the
 /// setter checks physical validity.
-pub type Setter<M, T> = fn(&mut M, usize, T) -> Result<(), String>;
+pub type Setter<M, T> = fn(&mut M, usize, T) -> Result<(), ModelError>;
 /// Writes a String variable.
-pub type StrSetter<M> = fn(&mut M, usize, &str) -> Result<(), String>;
+pub type StrSetter<M> = fn(&mut M, usize, &str) -> Result<(), ModelError>;
 
 /// How the layer reads and writes one variable.
 pub enum Access<M> {
@@ -270,39 +270,39 @@ fn no_setter(ty: VarType, vr: u32) -> String {
 /// Read a variable through the table: its getter, or the start value of a
 /// constant. The one dispatch that `fmi2Get*` and tools driving a model
 /// directly share (the layer adds its checks of state and finiteness).
-pub fn read_real<M: crate::FmuModel>(m: &mut M, vr: u32) -> Result<f64, String> {
+pub fn read_real<M: crate::FmuModel>(m: &mut M, vr: u32) -> Result<f64, ModelError> {
     let (acc, idx, var) = lookup(m, VarType::Real, vr)?;
     let start = if let VarKind::Real { start, .. } = var.kind { start } else { None };
     match acc {
         Access::Real(get, _) => get(m, idx),
-        _ => start.ok_or_else(|| no_value(VarType::Real, vr)),
+        _ => start.ok_or_else(|| no_value(VarType::Real, vr).into()),
     }
 }
 
-pub fn read_integer<M: crate::FmuModel>(m: &mut M, vr: u32) -> Result<i32, String> {
+pub fn read_integer<M: crate::FmuModel>(m: &mut M, vr: u32) -> Result<i32, ModelError> {
     let (acc, idx, var) = lookup(m, VarType::Integer, vr)?;
     let start = if let VarKind::Integer { start } = var.kind { start } else { None };
     match acc {
         Access::Integer(get, _) => get(m, idx),
-        _ => start.ok_or_else(|| no_value(VarType::Integer, vr)),
+        _ => start.ok_or_else(|| no_value(VarType::Integer, vr).into()),
     }
 }
 
-pub fn read_boolean<M: crate::FmuModel>(m: &mut M, vr: u32) -> Result<bool, String> {
+pub fn read_boolean<M: crate::FmuModel>(m: &mut M, vr: u32) -> Result<bool, ModelError> {
     let (acc, idx, var) = lookup(m, VarType::Boolean, vr)?;
     let start = if let VarKind::Boolean { start } = var.kind { start } else { None };
     match acc {
         Access::Boolean(get, _) => get(m, idx),
-        _ => start.ok_or_else(|| no_value(VarType::Boolean, vr)),
+        _ => start.ok_or_else(|| no_value(VarType::Boolean, vr).into()),
     }
 }
 
-pub fn read_string<M: crate::FmuModel>(m: &mut M, vr: u32) -> Result<String, String> {
+pub fn read_string<M: crate::FmuModel>(m: &mut M, vr: u32) -> Result<String, ModelError> {
     let (acc, idx, var) = lookup(m, VarType::String, vr)?;
     let start = if let VarKind::String { start } = &var.kind { start.clone() } else { None };
     match acc {
         Access::String(get, _) => get(m, idx),
-        _ => start.ok_or_else(|| no_value(VarType::String, vr)),
+        _ => start.ok_or_else(|| no_value(VarType::String, vr).into()),
     }
 }
 
@@ -313,30 +313,30 @@ pub fn has_setter<M: crate::FmuModel>(m: &M, ty: VarType, vr: u32) -> bool {
 
 /// Write a variable through its setter (the layer checks state,
 /// settability and finiteness first).
-pub fn write_real<M: crate::FmuModel>(m: &mut M, vr: u32, value: f64) -> Result<(), String> {
+pub fn write_real<M: crate::FmuModel>(m: &mut M, vr: u32, value: f64) -> Result<(), ModelError> {
     match lookup(m, VarType::Real, vr)? {
         (Access::Real(_, Some(set)), idx, _) => set(m, idx, value),
-        _ => Err(no_setter(VarType::Real, vr)),
+        _ => Err(no_setter(VarType::Real, vr).into()),
     }
 }
 
-pub fn write_integer<M: crate::FmuModel>(m: &mut M, vr: u32, value: i32) -> Result<(), String> {
+pub fn write_integer<M: crate::FmuModel>(m: &mut M, vr: u32, value: i32) -> Result<(), ModelError> {
     match lookup(m, VarType::Integer, vr)? {
         (Access::Integer(_, Some(set)), idx, _) => set(m, idx, value),
-        _ => Err(no_setter(VarType::Integer, vr)),
+        _ => Err(no_setter(VarType::Integer, vr).into()),
     }
 }
 
-pub fn write_boolean<M: crate::FmuModel>(m: &mut M, vr: u32, value: bool) -> Result<(), String> {
+pub fn write_boolean<M: crate::FmuModel>(m: &mut M, vr: u32, value: bool) -> Result<(), ModelError> {
     match lookup(m, VarType::Boolean, vr)? {
         (Access::Boolean(_, Some(set)), idx, _) => set(m, idx, value),
-        _ => Err(no_setter(VarType::Boolean, vr)),
+        _ => Err(no_setter(VarType::Boolean, vr).into()),
     }
 }
 
-pub fn write_string<M: crate::FmuModel>(m: &mut M, vr: u32, value: &str) -> Result<(), String> {
+pub fn write_string<M: crate::FmuModel>(m: &mut M, vr: u32, value: &str) -> Result<(), ModelError> {
     match lookup(m, VarType::String, vr)? {
         (Access::String(_, Some(set)), idx, _) => set(m, idx, value),
-        _ => Err(no_setter(VarType::String, vr)),
+        _ => Err(no_setter(VarType::String, vr).into()),
     }
 }

@@ -30,6 +30,7 @@ use super::variables::{vr, Read, COMPUTED};
 use super::DriveFmu;
 use crate::drive::system::{self as sys, DIM};
 use crate::drive::{Coupling, DriveParams, Inputs};
+use fmi2_layer::model::ModelError;
 
 /// The knowns, in the order of a tangent vector: the 8 states of
 /// [`crate::drive::system`], then the 5 inputs.
@@ -127,7 +128,7 @@ impl DriveFmu {
         knowns: &[u32],
         dv: &[f64],
         out: &mut [f64],
-    ) -> Result<(), String> {
+    ) -> Result<(), ModelError> {
         self.ensure_sim()?;
         let mut d = [0.0; N_KNOWN];
         for (&k, &v) in knowns.iter().zip(dv) {
@@ -158,7 +159,7 @@ impl DriveFmu {
                 (_, vr::P_FRICTION) => tg.p_f,
                 (_, vr::P_LOAD) => tg.p_load,
                 (_, vr::OMEGA_REF_TOTAL) => tg.omega_ref,
-                _ => return Err(format!("'{}' (vr {u}) has no directional derivative in the drive", c.name)),
+                _ => return Err(format!("'{}' (vr {u}) has no directional derivative in the drive", c.name).into()),
             };
         }
         Ok(())

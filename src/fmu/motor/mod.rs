@@ -159,7 +159,7 @@ fn refused(name: &str, value: f64, e: &ParameterError) -> String {
 impl DriveFmu {
     /// A model for a set of drive parameters (the FMU reads them from
     /// resources/).
-    pub fn from_params(params: DriveParams) -> Result<DriveFmu, String> {
+    pub fn from_params(params: DriveParams) -> Result<DriveFmu, ModelError> {
         params.validate().map_err(|e| e.to_string())?;
         let table = variables::table(&params);
         let sp = SetpointVars::of(&params.setpoint);
@@ -192,7 +192,7 @@ impl DriveFmu {
     }
 
     /// The simulation for the current parameters (built on first use).
-    fn ensure_sim(&mut self) -> Result<&mut DriveSimulation, String> {
+    fn ensure_sim(&mut self) -> Result<&mut DriveSimulation, ModelError> {
         if self.sim.is_none() {
             let p = DriveParams { setpoint: self.sp.build()?, ..self.params };
             let mut sim = DriveSimulation::new(p).map_err(|e| e.to_string())?;
@@ -204,7 +204,7 @@ impl DriveFmu {
     }
 
     /// The Model Exchange state, created from the simulation if needed.
-    fn ensure_me(&mut self) -> Result<&mut (f64, [f64; DIM]), String> {
+    fn ensure_me(&mut self) -> Result<&mut (f64, [f64; DIM]), ModelError> {
         self.ensure_sim()?;
         if self.me.is_none() {
             let sim = self.sim.as_ref().unwrap();
@@ -216,7 +216,7 @@ impl DriveFmu {
     }
 
     /// Outputs at the current time, state and inputs.
-    fn out(&mut self) -> Result<DriveOutputs, String> {
+    fn out(&mut self) -> Result<DriveOutputs, ModelError> {
         self.ensure_sim()?;
         let sim = self.sim.as_ref().unwrap();
         Ok(match &self.me {
@@ -226,7 +226,7 @@ impl DriveFmu {
     }
 
     /// dx/dt at the current time, state and inputs.
-    fn derivatives_into(&mut self, dx: &mut [f64]) -> Result<(), String> {
+    fn derivatives_into(&mut self, dx: &mut [f64]) -> Result<(), ModelError> {
         self.ensure_sim()?;
         let sim = self.sim.as_ref().unwrap();
         let mut sys = DriveSystem { params: sim.params(), inputs: InputSource::Held(self.inputs), evaluations: 0 };
@@ -238,14 +238,14 @@ impl DriveFmu {
     }
 
     /// Component k of dx/dt.
-    fn derivative(&mut self, k: usize) -> Result<f64, String> {
+    fn derivative(&mut self, k: usize) -> Result<f64, ModelError> {
         let mut dx = [0.0; DIM];
         self.derivatives_into(&mut dx)?;
         Ok(dx[k])
     }
 
     /// Component k of the state.
-    fn state_value(&mut self, k: usize) -> Result<f64, String> {
+    fn state_value(&mut self, k: usize) -> Result<f64, ModelError> {
         self.ensure_sim()?;
         Ok(match &self.me {
             Some((_, x)) => x[k],
@@ -255,7 +255,7 @@ impl DriveFmu {
 
     /// Apply a parameter change if the parameters still validate; the
     /// simulation is rebuilt from them on next use.
-    fn change(&mut self, name: &str, value: f64, f: impl FnOnce(&mut DriveParams)) -> Result<(), String> {
+    fn change(&mut self, name: &str, value: f64, f: impl FnOnce(&mut DriveParams)) -> Result<(), ModelError> {
         let mut p = self.params;
         f(&mut p);
         p.validate().map_err(|e| refused(name, value, &e))?;
@@ -266,7 +266,7 @@ impl DriveFmu {
     }
 
     /// A tolerance (tunable): reaches a simulation that exists.
-    fn set_tolerance(&mut self, rtol: f64, atol: f64, name: &str, value: f64) -> Result<(), String> {
+    fn set_tolerance(&mut self, rtol: f64, atol: f64, name: &str, value: f64) -> Result<(), ModelError> {
         let p = DriveParams { rtol, atol, ..self.params };
         p.validate().map_err(|e| refused(name, value, &e))?;
         self.params = p;
@@ -276,14 +276,14 @@ impl DriveFmu {
         Ok(())
     }
 
-    fn set_rtol(&mut self, v: f64) -> Result<(), String> {
+    fn set_rtol(&mut self, v: f64) -> Result<(), ModelError> {
         self.set_tolerance(v, self.params.atol, "solver.rtol", v)?;
         self.rtol_explicit = true;
         Ok(())
     }
 
     /// One input (`f` sets it on a copy), refused if out of range.
-    fn set_input(&mut self, name: &str, value: f64, f: impl FnOnce(&mut Inputs)) -> Result<(), String> {
+    fn set_input(&mut self, name: &str, value: f64, f: impl FnOnce(&mut Inputs)) -> Result<(), ModelError> {
         let mut i = self.inputs;
         f(&mut i);
         i.validate().map_err(|e| refused(name, value, &e))?;
@@ -293,41 +293,42 @@ impl DriveFmu {
 
     /// A setpoint field (`f` sets it on a copy); the profile's fields
     /// together are checked when the simulation is built.
-    fn set_setpoint(&mut self, f: impl FnOnce(&mut SetpointVars)) -> Result<(), String> {
+    fn set_setpoint(&mut self, f: impl FnOnce(&mut SetpointVars)) -> Result<(), ModelError> {
         f(&mut self.sp);
         self.sim = None;
         self.me = None;
         Ok(())
     }
 
-    fn set_profile(&mut self, v: i32) -> Result<(), String> {
+    fn set_profile(&mut self, v: i32) -> Result<(), ModelError> {
         if !(0..=3).contains(&v) {
             return Err(format!(
                 "setpoint.profile = {v} refused: must be 0 (none), 1 (constant), 2 (ramp) or 3 (spinup)"
-            ));
+            )
+            .into());
         }
         self.set_setpoint(|s| s.profile = v)
     }
 
-    fn set_t_ramp(&mut self, v: f64) -> Result<(), String> {
+    fn set_t_ramp(&mut self, v: f64) -> Result<(), ModelError> {
         if !(v > 0.0) {
-            return Err(format!("setpoint.t_ramp = {v} refused: must be finite and > 0 s"));
+            return Err(format!("setpoint.t_ramp = {v} refused: must be finite and > 0 s").into());
         }
         self.set_setpoint(|s| s.t_ramp = v)
     }
 
-    fn set_coupling(&mut self, v: i32) -> Result<(), String> {
+    fn set_coupling(&mut self, v: i32) -> Result<(), ModelError> {
         let c = match v {
             0 => Coupling::Naive,
             1 => Coupling::LoopFree,
-            _ => return Err(format!("coupling = {v} refused: must be 0 (naive) or 1 (loop_free)")),
+            _ => return Err(format!("coupling = {v} refused: must be 0 (naive) or 1 (loop_free)").into()),
         };
         self.change("coupling", v as f64, |p| p.coupling = c)
     }
 
-    fn set_max_steps(&mut self, v: i32) -> Result<(), String> {
+    fn set_max_steps(&mut self, v: i32) -> Result<(), ModelError> {
         if v < 1 {
-            return Err(format!("solver.max_steps = {v} refused: must be >= 1"));
+            return Err(format!("solver.max_steps = {v} refused: must be >= 1").into());
         }
         self.max_steps = v;
         Ok(())
@@ -369,7 +370,7 @@ impl<'a> Reader<'a> {
 impl FmuModel for DriveFmu {
     const MODEL_IDENTIFIER: &'static str = "DriveMotor";
 
-    fn instantiate(resources: &Path) -> Result<Self, String> {
+    fn instantiate(resources: &Path) -> Result<Self, ModelError> {
         let path = resources.join(PARAMS_FILE);
         let text = std::fs::read_to_string(&path)
             .map_err(|e| format!("cannot read the drive parameters {}: {e}", path.display()))?;
@@ -381,7 +382,7 @@ impl FmuModel for DriveFmu {
         &self.table
     }
 
-    fn reset(&mut self) -> Result<(), String> {
+    fn reset(&mut self) -> Result<(), ModelError> {
         self.params = self.base;
         self.sp = self.base_sp;
         self.rtol_explicit = false;
@@ -393,9 +394,9 @@ impl FmuModel for DriveFmu {
         Ok(())
     }
 
-    fn setup_experiment(&mut self, start: f64, _stop: Option<f64>, tolerance: Option<f64>) -> Result<(), String> {
+    fn setup_experiment(&mut self, start: f64, _stop: Option<f64>, tolerance: Option<f64>) -> Result<(), ModelError> {
         if !start.is_finite() {
-            return Err(format!("start time {start} must be finite"));
+            return Err(format!("start time {start} must be finite").into());
         }
         // A solver.rtol the master set explicitly takes precedence.
         if let (Some(tol), false) = (tolerance, self.rtol_explicit) {
@@ -410,11 +411,11 @@ impl FmuModel for DriveFmu {
         Ok(())
     }
 
-    fn enter_initialization(&mut self) -> Result<(), String> {
+    fn enter_initialization(&mut self) -> Result<(), ModelError> {
         Ok(())
     }
 
-    fn exit_initialization(&mut self) -> Result<(), String> {
+    fn exit_initialization(&mut self) -> Result<(), ModelError> {
         self.ensure_sim()?;
         Ok(())
     }
@@ -430,8 +431,8 @@ impl FmuModel for DriveFmu {
     fn do_step(&mut self, h: f64) -> Result<StepOutcome, ModelError> {
         let inputs = self.inputs;
         let max_steps = self.max_steps as u64;
-        let sim = self.ensure_sim().map_err(ModelError::Error)?;
-        sim.set_inputs(inputs).map_err(|e| ModelError::Error(e.to_string()))?;
+        let sim = self.ensure_sim()?;
+        sim.set_inputs(inputs)?;
         let t0 = sim.t();
         let t1 = t0 + h;
         let from = format!("fmi2DoStep from t = {t0:e} s with h = {h:e} s");
@@ -582,24 +583,24 @@ impl FmuModel for DriveFmu {
         DIM
     }
 
-    fn set_time(&mut self, t: f64) -> Result<(), String> {
+    fn set_time(&mut self, t: f64) -> Result<(), ModelError> {
         self.ensure_me()?.0 = t;
         Ok(())
     }
 
-    fn get_continuous_states(&mut self, x: &mut [f64]) -> Result<(), String> {
+    fn get_continuous_states(&mut self, x: &mut [f64]) -> Result<(), ModelError> {
         x.copy_from_slice(&self.ensure_me()?.1);
         Ok(())
     }
 
-    fn set_continuous_states(&mut self, x: &[f64]) -> Result<(), String> {
+    fn set_continuous_states(&mut self, x: &[f64]) -> Result<(), ModelError> {
         self.ensure_me()?.1.copy_from_slice(x);
         Ok(())
     }
 
     fn get_derivatives(&mut self, dx: &mut [f64]) -> Result<(), ModelError> {
-        self.ensure_me().map_err(ModelError::Error)?;
-        self.derivatives_into(dx).map_err(ModelError::Error)?;
+        self.ensure_me()?;
+        self.derivatives_into(dx)?;
         match dx.iter().position(|v| !v.is_finite()) {
             None => Ok(()),
             Some(k) => Err(ModelError::Discard(format!(
@@ -610,7 +611,7 @@ impl FmuModel for DriveFmu {
     }
 
     /// The nominals of [`state_nominals`] for the parameters in force.
-    fn get_nominals(&mut self, nominals: &mut [f64]) -> Result<(), String> {
+    fn get_nominals(&mut self, nominals: &mut [f64]) -> Result<(), ModelError> {
         nominals.copy_from_slice(&state_nominals(&self.params));
         Ok(())
     }
@@ -622,7 +623,7 @@ impl FmuModel for DriveFmu {
         knowns: &[u32],
         dv_known: &[f64],
         dv_unknown: &mut [f64],
-    ) -> Result<(), String> {
+    ) -> Result<(), ModelError> {
         self.directional(unknowns, knowns, dv_known, dv_unknown)
     }
 }

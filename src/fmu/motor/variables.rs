@@ -13,7 +13,7 @@
 use super::{state_nominals, DriveFmu, SetpointVars};
 use crate::drive::system::{self as sys, DriveOutputs};
 use crate::drive::{Coupling, DriveParams};
-use fmi2_layer::model::{Causality, Dependency, DisplayUnit, Initial, ModelInfo, UnitDef, Variability};
+use fmi2_layer::model::{Causality, Dependency, DisplayUnit, Initial, ModelError, ModelInfo, UnitDef, Variability};
 use fmi2_layer::table::{self as t, Access, VariableTable};
 
 /// Value references (unique across types).
@@ -294,7 +294,7 @@ pub const COMPUTED: &[Computed] = &[
 ];
 
 impl DriveFmu {
-    fn computed(&mut self, k: usize) -> Result<f64, String> {
+    fn computed(&mut self, k: usize) -> Result<f64, ModelError> {
         match COMPUTED[k].read {
             Read::Out(f) => Ok(f(&self.out()?)),
             Read::State(i) => self.state_value(i),

@@ -44,6 +44,7 @@
 use super::variables::{vr, SCALAR_OUTPUTS};
 use super::PlateFmu;
 use crate::model::{OutputGroups, Outputs, Scratch};
+use fmi2_layer::model::ModelError;
 
 /// The relative step δ of the central differences (see the module docs).
 pub const FD_STEP: f64 = 1e-2;
@@ -93,7 +94,7 @@ impl PlateFmu {
         knowns: &[u32],
         dv: &[f64],
         out: &mut [f64],
-    ) -> Result<(), String> {
+    ) -> Result<(), ModelError> {
         self.ensure_sim()?;
         self.ensure_nominals()?;
         let torque = self.torque_driven();
@@ -126,7 +127,8 @@ impl PlateFmu {
                 _ => {
                     return Err(format!(
                         "vr {k} is not a known of the plate (omega, omega_dot or tau_drive, q[i], qd[i])"
-                    ))
+                    )
+                    .into())
                 }
             }
         }
@@ -154,7 +156,7 @@ impl PlateFmu {
         (dw, dwd): (f64, f64),
         j_eff: f64,
         out: &mut [f64],
-    ) -> Result<(), String> {
+    ) -> Result<(), ModelError> {
         let nd = self.nd();
         let n = nd as u32;
         let PlateFmu { sim, dd: b, nominals, .. } = self;
@@ -238,7 +240,7 @@ impl PlateFmu {
                 r => match (scalar_index(r), &full) {
                     (Some(k), Some(s)) => s.slope(SCALAR_OUTPUTS[k].read),
                     (Some(_), None) => 0.0,
-                    (None, _) => return Err(format!("vr {r} is not an unknown of the plate")),
+                    (None, _) => return Err(format!("vr {r} is not an unknown of the plate").into()),
                 },
             };
         }

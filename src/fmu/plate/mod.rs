@@ -28,7 +28,7 @@
 //! omega], its derivative `omega_dot` from the hub equation), and ω leaving
 //! its bound ends a step like the other state bounds.
 
-use crate::config::{Config, ConfigError, Drive};
+use crate::config::{Config, Drive};
 use crate::hub::Profile;
 use crate::integrators::{IntegrationError, Tolerances};
 use crate::model::{Bounds, OutputGroups, Outputs, Plate, Scratch};
@@ -104,14 +104,10 @@ fn structural_key(c: &Config) -> String {
     s.canonical()
 }
 
-fn cfg_err(e: ConfigError) -> String {
-    e.to_string()
-}
-
 impl PlateFmu {
     /// A model for a configuration (the FMU reads it from resources/).
-    pub fn from_config(cfg: Config) -> Result<PlateFmu, String> {
-        cfg.validate().map_err(cfg_err)?;
+    pub fn from_config(cfg: Config) -> Result<PlateFmu, ModelError> {
+        cfg.validate()?;
         let labels = crate::model::modal_labels(&cfg);
         let table = variables::table(&cfg, &labels);
         let cfg_rtol_named = cfg.solver.rtol.is_some();
@@ -146,7 +142,7 @@ impl PlateFmu {
     }
 
     /// The hub speed (rad/s): the input, or with the torque drive the state.
-    fn hub_omega(&mut self) -> Result<f64, String> {
+    fn hub_omega(&mut self) -> Result<f64, ModelError> {
         if !self.torque_driven() {
             return Ok(self.omega);
         }
@@ -160,7 +156,7 @@ impl PlateFmu {
 
     /// The hub rates (ω, ω̇) at the current state: the inputs, or with the
     /// torque drive the state ω and the solved ω̇.
-    fn hub_rates(&mut self) -> Result<(f64, f64), String> {
+    fn hub_rates(&mut self) -> Result<(f64, f64), ModelError> {
         if !self.torque_driven() {
             return Ok((self.omega, self.omega_dot));
         }
@@ -179,32 +175,36 @@ impl PlateFmu {
         if !wd.is_finite() {
             return Err(format!(
                 "the hub equation has no finite solution at omega = {w:e} rad/s, tau_drive = {tau:e} N.m"
-            ));
+            )
+            .into());
         }
         Ok((w, wd))
     }
 
-    fn hub_omega_dot(&mut self) -> Result<f64, String> {
+    fn hub_omega_dot(&mut self) -> Result<f64, ModelError> {
         Ok(self.hub_rates()?.1)
     }
 
     /// The drive torque input: finite, and at most J_rotor times the
     /// acceleration bound (docs/model.md §5.8), so that the rotor alone is
     /// not accelerated beyond it.
-    fn set_tau_drive(&mut self, v: f64) -> Result<(), String> {
+    fn set_tau_drive(&mut self, v: f64) -> Result<(), ModelError> {
         let (_, wd_max) = crate::model::bounds::input_bounds(&self.cfg);
         let bound = self.cfg.hub.j_rotor * wd_max;
         if !(v.abs() <= bound) {
             return Err(format!(
                 "tau_drive = {v:e} N.m is beyond the model's bound {bound:e} N.m: the rotor's acceleration tau_drive / J_rotor would exceed the bound {wd_max:e} rad/s2 where the Euler load's strain |omega_dot| (R + a)^2 / (E/rho) exceeds 1"
-            ));
+            ).into());
         }
         self.tau_drive = v;
         self.outputs = None;
         Ok(())
     }
 
-    /// Build (assemble) the simulation for the current parameters.
+    /// Build (assemble) the simulation for the current parameters. The
+    /// reason is a String, not a [`ModelError`]: `restore_state` (whose
+    /// saved-state code is being rewritten elsewhere) calls it too; `?`
+    /// makes it an fmi2Error everywhere else.
     fn ensure_sim(&mut self) -> Result<&mut Simulation, String> {
         if self.sim.is_none() {
             let key = structural_key(&self.cfg);
@@ -250,7 +250,7 @@ impl PlateFmu {
     /// The state nominals of docs/model.md §5.9 for the parameters in force
     /// (x = [q; qd], and ω with the torque drive), computed once per
     /// simulation into `self.nominals`.
-    fn ensure_nominals(&mut self) -> Result<(), String> {
+    fn ensure_nominals(&mut self) -> Result<(), ModelError> {
         if self.nominals.is_none() {
             let (q0, qd0, scales) = (self.cfg.initial.q.clone(), self.cfg.initial.qd.clone(), self.cfg.scales.clone());
             let plate = &self.ensure_sim()?.plate;
@@ -265,7 +265,7 @@ impl PlateFmu {
     }
 
     /// The Model Exchange state, created from the simulation if needed.
-    fn ensure_me(&mut self) -> Result<&mut MeState, String> {
+    fn ensure_me(&mut self) -> Result<&mut MeState, ModelError> {
         self.ensure_sim()?;
         if self.me.is_none() {
             let sim = self.sim.as_ref().unwrap();
@@ -280,7 +280,7 @@ impl PlateFmu {
 
     /// Current (q, qd): the Model Exchange state if there is one, else the
     /// simulation's.
-    fn state(&mut self) -> Result<(&[f64], &[f64]), String> {
+    fn state(&mut self) -> Result<(&[f64], &[f64]), ModelError> {
         self.ensure_sim()?;
         let nd = self.sim.as_ref().unwrap().plate.nd;
         Ok(match &self.me {
@@ -297,7 +297,7 @@ impl PlateFmu {
 
     /// [qd; q̈] (and ω̇ with the torque drive) at the current state and
     /// inputs into `dx` ([`FmuModel::n_states`] values).
-    fn derivatives_into(&mut self, dx: &mut [f64]) -> Result<(), String> {
+    fn derivatives_into(&mut self, dx: &mut [f64]) -> Result<(), ModelError> {
         let (w, wd) = self.hub_rates()?;
         self.ensure_sim()?;
         let sim = self.sim.as_ref().unwrap();
@@ -324,7 +324,7 @@ impl PlateFmu {
     }
 
     /// The outputs with (at least) the groups `need` computed.
-    fn current_outputs(&mut self, need: OutputGroups) -> Result<Outputs, String> {
+    fn current_outputs(&mut self, need: OutputGroups) -> Result<Outputs, ModelError> {
         if let Some((o, have)) = self.outputs {
             if have.contains(need) {
                 return Ok(o);
@@ -350,10 +350,10 @@ impl PlateFmu {
     /// change or a new initial state drops the simulation (it is rebuilt
     /// from the configuration), damping and tolerances reach a simulation
     /// that exists.
-    fn change(&mut self, f: impl FnOnce(&mut Config)) -> Result<(), String> {
+    fn change(&mut self, f: impl FnOnce(&mut Config)) -> Result<(), ModelError> {
         let mut c = self.cfg.clone();
         f(&mut c);
-        c.validate().map_err(cfg_err)?;
+        c.validate()?;
         let rebuild = structural_key(&c) != structural_key(&self.cfg) || c.initial != self.cfg.initial;
         self.cfg = c;
         if rebuild {
@@ -367,7 +367,7 @@ impl PlateFmu {
     }
 
     /// The hub inputs (`None`: unchanged).
-    fn set_input(&mut self, omega: Option<f64>, omega_dot: Option<f64>) -> Result<(), String> {
+    fn set_input(&mut self, omega: Option<f64>, omega_dot: Option<f64>) -> Result<(), ModelError> {
         crate::model::bounds::check_inputs(&self.cfg, omega.unwrap_or(self.omega), omega_dot.unwrap_or(self.omega_dot))
             .map_err(|v| v.to_string())?;
         if let Some(w) = omega {
@@ -382,22 +382,22 @@ impl PlateFmu {
 
     /// solver.rtol set by the master: from here on it wins over the
     /// tolerance of fmi2SetupExperiment.
-    fn set_rtol(&mut self, v: f64) -> Result<(), String> {
+    fn set_rtol(&mut self, v: f64) -> Result<(), ModelError> {
         self.change(|c| c.solver.rtol = Some(v))?;
         self.rtol_explicit = true;
         Ok(())
     }
 
-    fn set_max_steps(&mut self, v: i32) -> Result<(), String> {
+    fn set_max_steps(&mut self, v: i32) -> Result<(), ModelError> {
         if v < 1 {
-            return Err(format!("solver.max_steps: value {v} is not allowed: must be >= 1"));
+            return Err(format!("solver.max_steps: value {v} is not allowed: must be >= 1").into());
         }
         self.max_steps = v;
         Ok(())
     }
 
     /// Modal acceleration i at the current state and inputs.
-    fn acceleration(&mut self, i: usize) -> Result<f64, String> {
+    fn acceleration(&mut self, i: usize) -> Result<f64, ModelError> {
         let nd = self.nd();
         let mut dx = vec![0.0; self.n_states()];
         self.derivatives_into(&mut dx)?;
@@ -405,7 +405,7 @@ impl PlateFmu {
     }
 
     /// Scalar output k of [`variables::SCALAR_OUTPUTS`].
-    fn scalar_output(&mut self, k: usize) -> Result<f64, String> {
+    fn scalar_output(&mut self, k: usize) -> Result<f64, ModelError> {
         let o = &variables::SCALAR_OUTPUTS[k];
         Ok((o.read)(&self.current_outputs(o.group)?))
     }
@@ -417,7 +417,7 @@ impl PlateFmu {
     fn do_step_torque(&mut self, h: f64) -> Result<StepOutcome, ModelError> {
         let tau = self.tau_drive;
         let max_steps = self.max_steps as u64;
-        self.ensure_sim().map_err(ModelError::Error)?;
+        self.ensure_sim()?;
         let bounds = self.bounds.clone().expect("bounds are built with the simulation");
         let sim = self.sim.as_mut().unwrap();
         let t0 = sim.t();
@@ -485,7 +485,7 @@ fn phase_refusal(bounds: &Bounds, h: f64, from: &str) -> Option<ModelError> {
 impl FmuModel for PlateFmu {
     const MODEL_IDENTIFIER: &'static str = "RotatingPlate";
 
-    fn instantiate(resources: &Path) -> Result<Self, String> {
+    fn instantiate(resources: &Path) -> Result<Self, ModelError> {
         let path = resources.join(CONFIG_FILE);
         let text = std::fs::read_to_string(&path)
             .map_err(|e| format!("cannot read the configuration {}: {e}", path.display()))?;
@@ -497,7 +497,7 @@ impl FmuModel for PlateFmu {
         &self.table
     }
 
-    fn reset(&mut self) -> Result<(), String> {
+    fn reset(&mut self) -> Result<(), ModelError> {
         self.cfg = self.base.clone();
         self.rtol_explicit = self.base.solver.rtol.is_some();
         self.sim = None;
@@ -511,9 +511,9 @@ impl FmuModel for PlateFmu {
         Ok(())
     }
 
-    fn setup_experiment(&mut self, start: f64, _stop: Option<f64>, tolerance: Option<f64>) -> Result<(), String> {
+    fn setup_experiment(&mut self, start: f64, _stop: Option<f64>, tolerance: Option<f64>) -> Result<(), ModelError> {
         if !start.is_finite() {
-            return Err(format!("start time {start} must be finite"));
+            return Err(format!("start time {start} must be finite").into());
         }
         // A solver.rtol the user chose takes precedence.
         if let (Some(tol), false) = (tolerance, self.rtol_explicit) {
@@ -528,11 +528,11 @@ impl FmuModel for PlateFmu {
         Ok(())
     }
 
-    fn enter_initialization(&mut self) -> Result<(), String> {
+    fn enter_initialization(&mut self) -> Result<(), ModelError> {
         Ok(())
     }
 
-    fn exit_initialization(&mut self) -> Result<(), String> {
+    fn exit_initialization(&mut self) -> Result<(), ModelError> {
         self.ensure_sim()?;
         self.outputs = None;
         Ok(())
@@ -552,7 +552,7 @@ impl FmuModel for PlateFmu {
         }
         let (w0, wd) = (self.omega, self.omega_dot);
         let max_steps = self.max_steps as u64;
-        self.ensure_sim().map_err(ModelError::Error)?;
+        self.ensure_sim()?;
         let bounds = self.bounds.clone().expect("bounds are built with the simulation");
         let sim = self.sim.as_mut().unwrap();
         let t0 = sim.t();
@@ -745,20 +745,20 @@ impl FmuModel for PlateFmu {
         2 * self.nd() + usize::from(self.torque_driven())
     }
 
-    fn set_time(&mut self, t: f64) -> Result<(), String> {
+    fn set_time(&mut self, t: f64) -> Result<(), ModelError> {
         // neither the derivatives nor the outputs depend on t explicitly
         self.ensure_me()?.t = t;
         Ok(())
     }
 
-    fn get_continuous_states(&mut self, x: &mut [f64]) -> Result<(), String> {
+    fn get_continuous_states(&mut self, x: &mut [f64]) -> Result<(), ModelError> {
         x.copy_from_slice(&self.ensure_me()?.x);
         Ok(())
     }
 
     /// States beyond the model's bounds are refused (fmi2Error): Model
     /// Exchange has no terminating discard.
-    fn set_continuous_states(&mut self, x: &[f64]) -> Result<(), String> {
+    fn set_continuous_states(&mut self, x: &[f64]) -> Result<(), ModelError> {
         self.ensure_me()?;
         let nd = self.nd();
         let labels = &self.labels;
@@ -783,14 +783,14 @@ impl FmuModel for PlateFmu {
     }
 
     fn get_derivatives(&mut self, dx: &mut [f64]) -> Result<(), ModelError> {
-        self.ensure_me().map_err(ModelError::Error)?;
-        self.derivatives_into(dx).map_err(ModelError::Error)
+        self.ensure_me()?;
+        self.derivatives_into(dx)
     }
 
     /// The nominals of docs/model.md §5.9 for the parameters in force (the
     /// `nominal` attributes of modelDescription.xml are those of the packed
     /// configuration).
-    fn get_nominals(&mut self, nominals: &mut [f64]) -> Result<(), String> {
+    fn get_nominals(&mut self, nominals: &mut [f64]) -> Result<(), ModelError> {
         self.ensure_nominals()?;
         nominals.copy_from_slice(self.nominals.as_ref().unwrap());
         Ok(())
@@ -803,7 +803,7 @@ impl FmuModel for PlateFmu {
         knowns: &[u32],
         dv_known: &[f64],
         dv_unknown: &mut [f64],
-    ) -> Result<(), String> {
+    ) -> Result<(), ModelError> {
         self.directional(unknowns, knowns, dv_known, dv_unknown)
     }
 }

@@ -311,7 +311,7 @@ impl<const ME: bool> OscillatorImpl<ME> {
                             Ok(())
                         }
                     } else {
-                        Err(format!("zeta must be >= 0, got {v}"))
+                        Err(format!("zeta must be >= 0, got {v}").into())
                     }
                 }),
             ),
@@ -341,7 +341,7 @@ impl<const ME: bool> OscillatorImpl<ME> {
                             Ok(())
                         }
                     } else {
-                        Err(format!("substeps must lie in [1, 1000], got {v}"))
+                        Err(format!("substeps must lie in [1, 1000], got {v}").into())
                     }
                 }),
             ),
@@ -374,9 +374,9 @@ impl<const ME: bool> OscillatorImpl<ME> {
 impl<const ME: bool> FmuModel for OscillatorImpl<ME> {
     const MODEL_IDENTIFIER: &'static str = "Oscillator";
 
-    fn instantiate(resources: &Path) -> Result<Self, String> {
+    fn instantiate(resources: &Path) -> Result<Self, ModelError> {
         if !resources.is_dir() {
-            return Err(format!("resources folder '{}' does not exist", resources.display()));
+            return Err(format!("resources folder '{}' does not exist", resources.display()).into());
         }
         let label = std::fs::read_to_string(resources.join("label.txt")).unwrap_or_else(|_| "osc".into());
         let start = Values {
@@ -401,21 +401,21 @@ impl<const ME: bool> FmuModel for OscillatorImpl<ME> {
         &self.table
     }
 
-    fn reset(&mut self) -> Result<(), String> {
+    fn reset(&mut self) -> Result<(), ModelError> {
         self.s = self.start.clone();
         Ok(())
     }
 
-    fn setup_experiment(&mut self, start: f64, _stop: Option<f64>, _tolerance: Option<f64>) -> Result<(), String> {
+    fn setup_experiment(&mut self, start: f64, _stop: Option<f64>, _tolerance: Option<f64>) -> Result<(), ModelError> {
         self.s.t = start;
         Ok(())
     }
 
-    fn enter_initialization(&mut self) -> Result<(), String> {
+    fn enter_initialization(&mut self) -> Result<(), ModelError> {
         Ok(())
     }
 
-    fn exit_initialization(&mut self) -> Result<(), String> {
+    fn exit_initialization(&mut self) -> Result<(), ModelError> {
         self.s.x = self.s.x0;
         self.s.v = 0.0;
         self.s.initialized = true;
@@ -516,18 +516,18 @@ impl<const ME: bool> FmuModel for OscillatorImpl<ME> {
         }
     }
 
-    fn set_time(&mut self, t: f64) -> Result<(), String> {
+    fn set_time(&mut self, t: f64) -> Result<(), ModelError> {
         self.s.t = t;
         Ok(())
     }
 
-    fn get_continuous_states(&mut self, x: &mut [f64]) -> Result<(), String> {
+    fn get_continuous_states(&mut self, x: &mut [f64]) -> Result<(), ModelError> {
         let s = &self.s;
         x.copy_from_slice(&[if s.initialized { s.x } else { s.x0 }, s.v]);
         Ok(())
     }
 
-    fn set_continuous_states(&mut self, x: &[f64]) -> Result<(), String> {
+    fn set_continuous_states(&mut self, x: &[f64]) -> Result<(), ModelError> {
         self.s.x = x[0];
         self.s.v = x[1];
         Ok(())
@@ -549,7 +549,7 @@ impl<const ME: bool> FmuModel for OscillatorImpl<ME> {
         Ok(())
     }
 
-    fn get_nominals(&mut self, nominals: &mut [f64]) -> Result<(), String> {
+    fn get_nominals(&mut self, nominals: &mut [f64]) -> Result<(), ModelError> {
         nominals.copy_from_slice(&[1.0, self.s.omega0]);
         Ok(())
     }
@@ -560,7 +560,7 @@ impl<const ME: bool> FmuModel for OscillatorImpl<ME> {
         knowns: &[u32],
         dv_known: &[f64],
         dv_unknown: &mut [f64],
-    ) -> Result<(), String> {
+    ) -> Result<(), ModelError> {
         let s = &self.s;
         if s.f == 778.0 {
             return Err("test error requested with F = 778".into());
