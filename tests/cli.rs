@@ -126,6 +126,33 @@ fn exit_status_per_failure_class() {
     // numerical: see simulate_keeps_every_row_computed_before_a_failure
 }
 
+/// Packing: invalid drive parameters are a configuration error (3), a
+/// missing shared library an input/output error (5), whatever the command.
+#[test]
+fn fmu_packing_exit_status_per_error_kind() {
+    let d = file("pack", "drive.json", r#"{"motor": {"R": -1}}"#);
+    let out = file("pack", "d.fmu", "");
+    let o = run(&["drive-fmu", "--config", d.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code(&o), 3, "{}", text(&o.stderr));
+    let o = plate()
+        .args(["fmu", "--out", out.to_str().unwrap()])
+        .env("ROTATING_PLATE_SO", "/nonexistent/plate/lib.so")
+        .output()
+        .expect("cannot run plate");
+    assert_eq!(code(&o), 5, "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("ROTATING_PLATE_SO=/nonexistent/plate/lib.so is not a file"),
+        "{}",
+        text(&o.stderr)
+    );
+    let o = plate()
+        .args(["drive-fmu", "--out", out.to_str().unwrap()])
+        .env("DRIVE_MOTOR_SO", "/nonexistent/plate/lib.so")
+        .output()
+        .expect("cannot run plate");
+    assert_eq!(code(&o), 5, "{}", text(&o.stderr));
+}
+
 /// A reader that stops early (`plate ... | head -c 10`) ends `plate`
 /// quietly with status 0, never with a panic.
 #[test]

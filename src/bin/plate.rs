@@ -264,6 +264,29 @@ impl Fail {
     }
 }
 
+/// A failed study of `plate recommend`: the class of its typed error.
+impl From<rotating_plate::model_levels::RunError> for Fail {
+    fn from(e: rotating_plate::model_levels::RunError) -> Fail {
+        use rotating_plate::model_levels::RunError;
+        match e {
+            RunError::Config(_) => Fail::Config(e.to_string()),
+            RunError::Assembly(_) | RunError::Integration { .. } => Fail::Numerical(e.to_string()),
+        }
+    }
+}
+
+/// A failed `plate fmu` / `plate drive-fmu`: the class of its typed error.
+impl From<rotating_plate::fmu::PackError> for Fail {
+    fn from(e: rotating_plate::fmu::PackError) -> Fail {
+        use rotating_plate::fmu::PackError;
+        match e {
+            PackError::Config(_) | PackError::Parameters(_) => Fail::Config(e.to_string()),
+            PackError::Assembly(_) => Fail::Numerical(e.to_string()),
+            PackError::Description(_) | PackError::Io(_) => Fail::Io(e.to_string()),
+        }
+    }
+}
+
 /// A failed write to stdout.
 fn stdout_error(e: std::io::Error) -> Fail {
     if e.kind() == std::io::ErrorKind::BrokenPipe {
@@ -331,7 +354,7 @@ fn run(cmd: Cmd) -> Result<(), Fail> {
         }
         Cmd::Fmu(a) => {
             let cfg = load_config(&a.config)?;
-            rotating_plate::fmu::plate::pack::pack_fmu(&cfg, &a.out).map_err(Fail::Io)?;
+            rotating_plate::fmu::plate::pack::pack_fmu(&cfg, &a.out)?;
             note(&format!("plate: wrote {}", a.out.display()));
             Ok(())
         }
@@ -345,7 +368,7 @@ fn run(cmd: Cmd) -> Result<(), Fail> {
                         .map_err(|e| Fail::Config(format!("{}: {e}", path.display())))?
                 }
             };
-            rotating_plate::fmu::motor::pack::pack_fmu(&p, &a.out).map_err(Fail::Io)?;
+            rotating_plate::fmu::motor::pack::pack_fmu(&p, &a.out)?;
             note(&format!("plate: wrote {}", a.out.display()));
             Ok(())
         }
@@ -513,8 +536,7 @@ fn recommend(a: RecommendArgs) -> Result<(), Fail> {
         .and_then(|()| out.flush())
         .map_err(stdout_error)?;
     }
-    let s = ml::study(&cfg, &scene, t_end, reference, &cands, |m| note(&format!("plate recommend: {m}")))
-        .map_err(|e| Fail::Numerical(e.to_string()))?;
+    let s = ml::study(&cfg, &scene, t_end, reference, &cands, |m| note(&format!("plate recommend: {m}")))?;
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     let mut lines = vec![format!(
         "reference: level {}, transverse {:?} ({} dofs), {:.3e} s per simulated s, {:.3e} operations per simulated s; scene up to t = {t_end} s",
@@ -714,4 +736,57 @@ fn simulate(cfg: &Config, scene: &Scene, out_path: &Path, outputs: &str) -> Resu
         cfg.solver.atol
     ));
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Fail;
+    use rotating_plate::config::ConfigError;
+    use rotating_plate::fmu::PackError;
+    use rotating_plate::integrators::IntegrationError;
+    use rotating_plate::model::AssemblyError;
+    use rotating_plate::model_levels::RunError;
+
+    fn config_error() -> ConfigError {
+        ConfigError { field: "material.nu".into(), message: "value 0.7 is not allowed".into() }
+    }
+
+    /// Issue 9 item 3: the exit status follows the kind of the typed error
+    /// (3 configuration, 4 numerical, 5 input/output), its text unchanged.
+    #[test]
+    fn exit_status_follows_the_error_type() {
+        let cases: Vec<(Fail, u8, &str)> = vec![
+            (
+                RunError::Config(config_error()).into(),
+                3,
+                "configuration field `material.nu`: value 0.7 is not allowed",
+            ),
+            (
+                RunError::Assembly(AssemblyError::MassNotPositiveDefinite).into(),
+                4,
+                "the mass matrix is not positive definite (parameters out of a representable range)",
+            ),
+            (
+                RunError::Integration { label: "full [3, 3]".into(), source: IntegrationError::NonFinite { t: 1.0 } }
+                    .into(),
+                4,
+                "full [3, 3]: non-finite right-hand side at t = 1e0 s",
+            ),
+            (PackError::Config(config_error()).into(), 3, "configuration field `material.nu`: value 0.7 is not allowed"),
+            (
+                PackError::Assembly(AssemblyError::NonFiniteMatrices).into(),
+                4,
+                "cannot build the model: assembly produced non-finite matrices (parameters out of a representable range)",
+            ),
+            (PackError::Io("cannot read x.so".into()).into(), 5, "cannot read x.so"),
+            (PackError::Description("bad table".into()).into(), 5, "bad table"),
+        ];
+        for (fail, code, text) in cases {
+            assert_eq!(fail.code(), code, "{text}");
+            let (Fail::Usage(m) | Fail::Config(m) | Fail::Numerical(m) | Fail::Io(m)) = fail else {
+                panic!("{text}: not a failure with a message")
+            };
+            assert_eq!(m, text);
+        }
+    }
 }

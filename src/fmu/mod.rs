@@ -35,6 +35,27 @@ impl From<crate::integrators::IntegrationError> for ModelError {
     }
 }
 
+/// Why an FMU could not be packed (`plate fmu`, `plate drive-fmu`); the
+/// kind decides the command's exit status (3, 4, 5).
+#[derive(Debug, thiserror::Error)]
+pub enum PackError {
+    /// The plate's configuration is invalid.
+    #[error(transparent)]
+    Config(#[from] crate::config::ConfigError),
+    /// The drive's parameters are invalid.
+    #[error(transparent)]
+    Parameters(#[from] crate::drive::ParameterError),
+    /// The plate cannot be assembled for modelDescription.xml's nominals.
+    #[error("cannot build the model: {0}")]
+    Assembly(#[from] crate::model::AssemblyError),
+    /// modelDescription.xml cannot be written from the variable table.
+    #[error("{0}")]
+    Description(String),
+    /// The shared library cannot be found or read, or the archive written.
+    #[error("{0}")]
+    Io(String),
+}
+
 /// A GUID in the 8-4-4-4-12 form from two FNV-1a hashes of `text`: any
 /// change of the text changes it.
 pub fn guid_of(text: &str) -> String {

@@ -5,6 +5,7 @@
 
 use super::PARAMS_FILE;
 use crate::drive::DriveParams;
+use crate::fmu::PackError;
 use fmi2_layer::archive::{html_escape, variables_html_table, write_fmu, FmuFiles};
 use fmi2_layer::model::ModelInfo;
 use fmi2_layer::model_description::model_description_xml;
@@ -15,14 +16,14 @@ use std::path::{Path, PathBuf};
 pub const LIBRARY_FILE: &str = "libdrive_motor_fmu.so";
 
 /// What modelDescription.xml says for a parameter set.
-pub fn packed_info(p: &DriveParams) -> Result<ModelInfo, String> {
-    p.validate().map_err(|e| e.to_string())?;
+pub fn packed_info(p: &DriveParams) -> Result<ModelInfo, PackError> {
+    p.validate()?;
     Ok(super::variables::table(p).info().clone())
 }
 
 /// modelDescription.xml of a parameter set.
-pub fn model_description_for(p: &DriveParams) -> Result<String, String> {
-    model_description_xml(&packed_info(p)?, LOG_CATEGORIES)
+pub fn model_description_for(p: &DriveParams) -> Result<String, PackError> {
+    model_description_xml(&packed_info(p)?, LOG_CATEGORIES).map_err(PackError::Description)
 }
 
 /// The shared library to pack: $DRIVE_MOTOR_SO, else [`LIBRARY_FILE`]
@@ -77,11 +78,11 @@ with the state unchanged.</li>
 }
 
 /// Write the FMU archive for a parameter set to `out`.
-pub fn pack_fmu(p: &DriveParams, out: &Path) -> Result<(), String> {
+pub fn pack_fmu(p: &DriveParams, out: &Path) -> Result<(), PackError> {
     let info = packed_info(p)?;
-    let xml = model_description_xml(&info, LOG_CATEGORIES)?;
-    let lib = find_library()?;
-    let so = std::fs::read(&lib).map_err(|e| format!("cannot read {}: {e}", lib.display()))?;
+    let xml = model_description_xml(&info, LOG_CATEGORIES).map_err(PackError::Description)?;
+    let lib = find_library().map_err(PackError::Io)?;
+    let so = std::fs::read(&lib).map_err(|e| PackError::Io(format!("cannot read {}: {e}", lib.display())))?;
     write_fmu(
         out,
         &FmuFiles {
@@ -92,4 +93,5 @@ pub fn pack_fmu(p: &DriveParams, out: &Path) -> Result<(), String> {
             documentation_html: Some(documentation_html(p, &info)),
         },
     )
+    .map_err(PackError::Io)
 }

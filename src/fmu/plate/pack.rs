@@ -5,6 +5,7 @@
 
 use super::CONFIG_FILE;
 use crate::config::Config;
+use crate::fmu::PackError;
 use fmi2_layer::archive::{html_escape, variables_html_table, write_fmu, FmuFiles};
 use fmi2_layer::model::ModelInfo;
 use fmi2_layer::model_description::model_description_xml;
@@ -15,17 +16,17 @@ use std::path::{Path, PathBuf};
 pub const LIBRARY_FILE: &str = "librotating_plate_fmu.so";
 
 /// modelDescription.xml of a configuration.
-pub fn model_description_for(cfg: &Config) -> Result<String, String> {
-    model_description_xml(&packed_info(cfg)?, LOG_CATEGORIES)
+pub fn model_description_for(cfg: &Config) -> Result<String, PackError> {
+    model_description_xml(&packed_info(cfg)?, LOG_CATEGORIES).map_err(PackError::Description)
 }
 
 /// What modelDescription.xml says for a configuration: the variable table
 /// with the states' nominals, from the assembled plate.
-pub fn packed_info(cfg: &Config) -> Result<ModelInfo, String> {
-    cfg.validate().map_err(|e| e.to_string())?;
+pub fn packed_info(cfg: &Config) -> Result<ModelInfo, PackError> {
+    cfg.validate()?;
     let labels = crate::model::modal_labels(cfg);
     let mut table = super::variables::table(cfg, &labels);
-    let plate = crate::model::Plate::try_new(cfg).map_err(|e| format!("cannot build the model: {e}"))?;
+    let plate = crate::model::Plate::try_new(cfg)?;
     let nominals = plate.state_nominals(&cfg.initial.q, &cfg.initial.qd, &cfg.scales);
     super::variables::set_nominals(&mut table, &nominals);
     Ok(table.info().clone())
@@ -83,11 +84,11 @@ algebraic loop.</li>
 }
 
 /// Write the FMU archive for a configuration to `out`.
-pub fn pack_fmu(cfg: &Config, out: &Path) -> Result<(), String> {
+pub fn pack_fmu(cfg: &Config, out: &Path) -> Result<(), PackError> {
     let info = packed_info(cfg)?;
-    let xml = model_description_xml(&info, LOG_CATEGORIES)?;
-    let lib = find_library()?;
-    let so = std::fs::read(&lib).map_err(|e| format!("cannot read {}: {e}", lib.display()))?;
+    let xml = model_description_xml(&info, LOG_CATEGORIES).map_err(PackError::Description)?;
+    let lib = find_library().map_err(PackError::Io)?;
+    let so = std::fs::read(&lib).map_err(|e| PackError::Io(format!("cannot read {}: {e}", lib.display())))?;
     write_fmu(
         out,
         &FmuFiles {
@@ -98,4 +99,5 @@ pub fn pack_fmu(cfg: &Config, out: &Path) -> Result<(), String> {
             documentation_html: Some(documentation_html(cfg, &info)),
         },
     )
+    .map_err(PackError::Io)
 }
