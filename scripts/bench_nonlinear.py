@@ -1,0 +1,306 @@
+#!/usr/bin/env python3
+"""The von Karman levels' speed (issue 12), this tree against a baseline
+revision of the repository, measured side by side in one run (issue 12
+targets in brackets):
+
+(a) paper scene at level nonlinear, 3x3 modes, first --t-end s of the
+    spin-up (x3(0) = 0.1 h): error of w_probe against DOP853 at rtol 1e-13
+    (this tree) and cost (the "run" that `plate simulate --outputs
+    w_probe` reports) per simulated second over an rtol sweep of DOP853,
+    for both binaries, interleaved; the cost of each at error 1e-6 on its
+    Pareto front and their ratio [baseline / this >= 20]; the error and
+    cost at the default tolerances; the same with every output written
+    (`--outputs all`, one row per ms) at the default tolerances;
+(b) one 1 ms fmi2DoStep of the paper scene (q_start[1] = 0.1 h, spin-up
+    inputs) at the levels stiffened and nonlinear (solver.method auto), for
+    both trees: work per step (ctypes SetReal + DoStep, and with GetReal of
+    w_probe, tau_hub, J_eff, tau_state, minus the same loop on the
+    rigid-level FMU) against fmpy's per-step overhead, a plain FMU2Slave
+    loop of setReal/doStep/getReal on the rigid FMU minus the same calls
+    from C (scripts/dostep_loop.c, gcc) [stiffened <= 0.1, nonlinear <= 1];
+(c) level full, 3x3 transverse + the default 10x10 per in-plane field (209
+    dofs), the paper's spin-up with x3(0) = 0.1 h, first --full-t-end s,
+    DOP853 at the default tolerances: cost per simulated second of both
+    trees and the largest difference of their w_probe (the same method:
+    only the rhs evaluation differs).
+
+The baseline (--baseline, default the last commit before the condensed
+pair form) is checked out into a git worktree under --cache and built
+there once (`cargo build --release`, a few minutes). Writes
+--out-dir/nonlinear.md and nonlinear.json (default docs/bench). Usage:
+
+    .venv/bin/python scripts/bench_nonlinear.py           # ~20 min on 2 shared cores (+ the baseline build)
+    .venv/bin/python scripts/bench_nonlinear.py --quick   # a few minutes
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import bench_common as bc  # noqa: E402
+import bench_dostep as bd  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+H = 0.02  # the paper plate's thickness (m), plate.h's default
+PAPER = {"profile": "spinup", "omega_s": 2 * math.pi, "t_ramp": 25.0}
+OUTS = ["w_probe", "tau_hub", "J_eff", "tau_state"]
+RIGID_OUTS = ["tau_hub", "J_eff", "tau_state"]
+
+
+def build_baseline(rev: str, cache: Path, log) -> Path:
+    """The `plate` binary of revision `rev`, built in a worktree under `cache` (reused when present)."""
+    sha = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", rev], check=True, capture_output=True, text=True).stdout.strip()
+    wt = cache / f"baseline-{sha}"
+    exe = wt / "target" / "release" / "plate"
+    if not exe.exists():
+        if not wt.exists():
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(wt), sha], check=True, capture_output=True)
+        log(f"building the baseline {sha} in {wt} (cargo build --release)")
+        env = {k: v for k, v in os.environ.items() if k != "CARGO_TARGET_DIR"}
+        subprocess.run(["cargo", "build", "--release", "--quiet"], cwd=wt, check=True, env=env)
+    return exe
+
+
+class Binary:
+    """Runs bench_common / bench_dostep helpers with PLATE_BIN set to `exe` (they read it at each call)."""
+
+    def __init__(self, exe: Path):
+        self.exe = exe
+
+    def __enter__(self):
+        self.old = os.environ.get("PLATE_BIN")
+        os.environ["PLATE_BIN"] = str(self.exe)
+
+    def __exit__(self, *a):
+        if self.old is None:
+            os.environ.pop("PLATE_BIN", None)
+        else:
+            os.environ["PLATE_BIN"] = self.old
+
+
+def with_rtol(cfg: dict, rtol: float | None, atol: float | None = None) -> dict:
+    c = json.loads(json.dumps(cfg))
+    s = {"method": "dop853"}
+    if rtol is not None:
+        s["rtol"] = rtol
+    if atol is not None:
+        s["atol"] = atol
+    c["solver"] = s
+    return c
+
+
+def part_a(args, bins: dict, work: Path, log) -> dict:
+    cfg = {"level": "nonlinear", "initial": {"q": [0.1 * H] + [0.0] * 8}}
+    scene = {**PAPER, "t_end": args.t_end, "dt_out": 1e-3}
+    T = scene["t_end"]
+    with Binary(bins["this"]):
+        ref = bc.run_plate(with_rtol(cfg, 1e-13, 1e-17), scene, work / "a_ref", args.timeout)
+    if not ref.get("ok"):
+        return {"error": "reference failed: " + ref.get("error", "")}
+    rtols = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-10] if not args.quick else [1e-4, 1e-6, 1e-8]
+    runs = []
+    for rtol in rtols + [None]:
+        for name, exe in bins.items():  # interleaved: load changes hit both alike
+            for outputs in (["w_probe"] if rtol is not None else ["w_probe", "all"]):
+                with Binary(exe):
+                    r = bc.measure(lambda: bc.run_plate(with_rtol(cfg, rtol), scene, work / f"a_{name}_{rtol}_{outputs}", args.timeout, outputs),
+                                   args.repeats, 20.0)
+                e = bc.rel_err(ref["data"]["t"], ref["data"]["w_probe"], r["data"]["t"], r["data"]["w_probe"]) if r.get("ok") else None
+                row = {"tree": name, "rtol": rtol, "outputs": outputs, "ok": bool(r.get("ok")), "error": e,
+                       "cost_per_s": r["run_s"] / T if r.get("ok") else None, "steps": r.get("steps"), "rhs": r.get("nfev")}
+                runs.append(row)
+                log(f"  (a) {name} rtol {rtol if rtol is not None else 'default'} --outputs {outputs}: error {bc.fmt(e, '.2e')}, "
+                    f"{bc.fmt(row['cost_per_s'], '.3g')} s/s, {row['steps']} steps, {row['rhs']} rhs")
+    at = {}
+    for name in bins:
+        rows = [x for x in runs if x["tree"] == name and x["ok"] and x["rtol"] is not None]
+        c, kind = bc.cost_at([x["error"] for x in rows], [x["cost_per_s"] for x in rows], 1e-6)
+        at[name] = {"cost": c, "kind": kind}
+    ratio = at["baseline"]["cost"] / at["this"]["cost"] if at["this"]["cost"] and at["baseline"]["cost"] else None
+    return {"scene": scene, "cfg": cfg, "ref_run_s": ref["run_s"], "runs": runs, "cost_at_1e-6": at, "ratio_at_1e-6": ratio}
+
+
+def part_c(args, bins: dict, work: Path, log) -> dict:
+    q = [0.0] * 209
+    q[0] = 0.1 * H
+    cfg = with_rtol({"level": "full", "initial": {"q": q}}, None)
+    scene = {**PAPER, "t_end": args.full_t_end, "dt_out": args.full_t_end / 5}
+    res = {}
+    for name, exe in bins.items():
+        with Binary(exe):
+            r = bc.measure(lambda: bc.run_plate(cfg, scene, work / f"c_{name}", args.timeout), args.repeats, 20.0)
+        res[name] = r
+        log(f"  (c) {name}: {bc.fmt(r['run_s'] / scene['t_end'] if r.get('ok') else None, '.4g')} s/s, {r.get('steps')} steps, {r.get('nfev')} rhs")
+    if not all(r.get("ok") for r in res.values()):
+        return {"error": "; ".join(r.get("error", "") for r in res.values())}
+    dw = max(abs(a - b) for a, b in zip(res["this"]["data"]["w_probe"], res["baseline"]["data"]["w_probe"]))
+    scale = max(abs(b) for b in res["baseline"]["data"]["w_probe"])
+    return {"scene": scene, "cost_per_s": {k: r["run_s"] / scene["t_end"] for k, r in res.items()},
+            "steps": {k: r["steps"] for k, r in res.items()}, "rhs": {k: r["nfev"] for k, r in res.items()},
+            "w_probe_rel_diff": dw / scale}
+
+
+def part_b(args, bins: dict, work: Path, log) -> dict:
+    h, steps = 1e-3, args.steps
+    fmus = {}
+    for name, exe in bins.items():
+        with Binary(exe):
+            for level in ["stiffened", "nonlinear"]:
+                fmus[f"{level} {name}"] = bd.pack({"level": level}, work, f"b_{level}_{name}")
+            if name == "this":
+                rigid = bd.pack({"level": "rigid"}, work, "b_rigid")
+    exe = bd_c_loop(work)
+    series = {k: [] for k in ["rigid", "rigid_outs", "plain_rigid", "c_rigid", *fmus, *[k + " outs" for k in fmus]]}
+    for _ in range(args.repeats):
+        series["rigid"].append(bd.ctypes_loop(rigid, steps, h, []))
+        series["rigid_outs"].append(bd.ctypes_loop(rigid, steps, h, RIGID_OUTS))
+        for k, f in fmus.items():
+            series[k].append(bd.ctypes_loop(f, steps, h, []))
+            series[k + " outs"].append(bd.ctypes_loop(f, steps, h, OUTS))
+        series["plain_rigid"].append(plain_loop(rigid, steps, h, RIGID_OUTS))
+        series["c_rigid"].append(c_loop(exe, rigid, steps, h, RIGID_OUTS))
+    med = {k: statistics.median(v) for k, v in series.items()}
+    overhead = med["plain_rigid"] - med["c_rigid"]
+    work_s = {k: med[k] - med["rigid"] for k in fmus}
+    work_outs = {k: med[k + " outs"] - med["rigid_outs"] for k in fmus}
+    log(f"  (b) fmpy plain-loop overhead {overhead * 1e6:.1f} us/step (Python {med['plain_rigid'] * 1e6:.1f} - C {med['c_rigid'] * 1e6:.2f})")
+    for k in fmus:
+        log(f"  (b) {k}: work {work_s[k] * 1e6:.2f} us ({work_s[k] / overhead:.3f}), with outputs {work_outs[k] * 1e6:.2f} us ({work_outs[k] / overhead:.3f})")
+    return {"steps": steps, "repeats": args.repeats, "median_s": med, "overhead_s": overhead, "work_s": work_s, "work_outputs_s": work_outs}
+
+
+def plain_loop(fmu: Path, steps: int, h: float, outputs: list[str]) -> float:
+    """Seconds per step of fmpy's plain FMU2Slave loop: setReal(omega, omega_dot), doStep, getReal(outputs)."""
+    import time
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu)), modelIdentifier=md.coSimulation.modelIdentifier, instanceName="p")
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    in_vr, out_vr = [vr["omega"], vr["omega_dot"]], [vr[o] for o in outputs]
+    t0 = time.perf_counter()
+    for k in range(steps):
+        t = k * h
+        s.setReal(in_vr, list(bd.spinup(t)))
+        s.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        s.getReal(out_vr)
+    el = time.perf_counter() - t0
+    s.terminate()
+    s.freeInstance()
+    return el / steps
+
+
+def bd_c_loop(work: Path) -> Path:
+    """scripts/dostep_loop.c compiled against fmpy's FMI 2.0 headers."""
+    import fmpy
+    exe = work / "dostep_loop"
+    hdr = Path(fmpy.__file__).resolve().parent / "c-code"
+    src = Path(__file__).resolve().parent / "dostep_loop.c"
+    subprocess.run(["gcc", "-std=c11", "-O2", "-Wall", "-I", str(hdr), str(src), "-o", str(exe), "-ldl", "-lm"], check=True)
+    return exe
+
+
+def c_loop(exe: Path, fmu: Path, steps: int, h: float, outputs: list[str]) -> float:
+    """Seconds per step of the calls of `plain_loop`, made from C."""
+    from fmpy import extract, read_model_description
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    d = Path(extract(str(fmu)))
+    lib = next((d / "binaries").glob(f"*/{md.coSimulation.modelIdentifier}.so"))
+    argv = [str(exe), str(lib), md.guid, (d / "resources").as_uri(), str(steps), repr(h), str(vr["omega"]), str(vr["omega_dot"]),
+            "-1", "0", *[str(vr[o]) for o in outputs]]
+    return float(subprocess.run(argv, check=True, capture_output=True, text=True, timeout=600).stdout.strip())
+
+
+def write_md(doc: dict, path: Path) -> None:
+    L = ["# The von Kármán levels' speed: this tree against a baseline", "", doc["header"], "",
+         f"Baseline: `{doc['baseline']}` (its own `plate` binary and FMUs, built from that revision); this tree: git HEAD above.", ""]
+    a = doc.get("a", {})
+    if "runs" in a:
+        L += [f"## (a) paper scene, level nonlinear 3×3, DOP853, first {a['scene']['t_end']} s (x3(0) = 0.1 h)", "",
+              "Error: max |w_probe − w_ref| / max |w_ref| against DOP853 at rtol 1e-13 (this tree); cost: `plate simulate`'s run time "
+              "per simulated second (medians of up to 3 runs).", "",
+              "| tree | rtol | --outputs | error | cost (s/s) | steps | rhs |", "|---|---|---|---|---|---|---|"]
+        for r in a["runs"]:
+            rt = f"{r['rtol']:g}" if r["rtol"] is not None else "default (1e-10)"
+            L.append(f"| {r['tree']} | {rt} | {r['outputs']} | {bc.fmt(r['error'], '.2e')} | {bc.fmt(r['cost_per_s'], '.3g')} | {r['steps']} | {r['rhs']} |")
+        at = a["cost_at_1e-6"]
+        L += ["", f"Cost at error 1e-6 (Pareto front): baseline {bc.fmt(at['baseline']['cost'], '.3g')} s/s ({at['baseline']['kind']}), "
+                  f"this tree {bc.fmt(at['this']['cost'], '.3g')} s/s ({at['this']['kind']}); ratio **{bc.fmt(a['ratio_at_1e-6'], '.3g')}** (target ≥ 20).", ""]
+    b = doc.get("b", {})
+    if "work_s" in b:
+        ov = b["overhead_s"]
+        L += ["## (b) one 1 ms fmi2DoStep of the paper scene", "",
+              f"Medians of {b['repeats']} interleaved runs of {b['steps']} steps. Work = a ctypes loop of SetReal + DoStep (+ GetReal of "
+              f"{', '.join(OUTS)}) on the FMU minus the same loop on the rigid-level FMU. Overhead = fmpy's plain FMU2Slave loop of "
+              f"setReal/doStep/getReal on the rigid FMU, {b['median_s']['plain_rigid'] * 1e6:.1f} µs per step, minus the same calls from C "
+              f"(scripts/dostep_loop.c), {b['median_s']['c_rigid'] * 1e6:.2f} µs: **{ov * 1e6:.1f} µs**.", "",
+              "| FMU (level, tree) | work per doStep (µs) | / overhead | with the 4 outputs (µs) | / overhead |", "|---|---|---|---|---|"]
+        for k, w in b["work_s"].items():
+            wo = b["work_outputs_s"][k]
+            L.append(f"| {k} | {w * 1e6:.2f} | {w / ov:.3f} | {wo * 1e6:.2f} | {wo / ov:.3f} |")
+        L += ["", "Targets: stiffened ≤ 0.1 of the overhead; nonlinear ≤ 1 (stretch 0.1).", ""]
+    c = doc.get("c", {})
+    if "cost_per_s" in c:
+        cp = c["cost_per_s"]
+        L += [f"## (c) level full, 3×3 + 2×10×10 in-plane (209 dofs), paper spin-up, first {c['scene']['t_end']} s, DOP853 at the defaults", "",
+              "| tree | cost (s/s) | steps | rhs |", "|---|---|---|---|"]
+        for k in cp:
+            L.append(f"| {k} | {cp[k]:.4g} | {c['steps'][k]} | {c['rhs'][k]} |")
+        L += ["", f"Ratio baseline / this tree: **{cp['baseline'] / cp['this']:.3g}**; largest difference of w_probe between the trees: "
+                  f"{c['w_probe_rel_diff']:.1e} of its maximum.", ""]
+    elif "error" in c:
+        L += ["## (c) level full", "", "failed: " + c["error"], ""]
+    path.write_text("\n".join(L))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--baseline", default="1a37004", help="git revision to compare with (default: main before the condensed pair form)")
+    ap.add_argument("--cache", default=str(Path(tempfile.gettempdir()) / "rp_bench_baseline"))
+    ap.add_argument("--t-end", type=float, default=1.0)
+    ap.add_argument("--full-t-end", type=float, default=0.005)
+    ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--timeout", type=float, default=1800.0)
+    ap.add_argument("--quick", action="store_true", help="t_end 0.2 s, three tolerances, 500 doSteps, one repeat")
+    ap.add_argument("--out-dir", default=str(ROOT / "docs" / "bench"))
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.t_end, args.steps, args.repeats, args.full_t_end = 0.2, 500, 1, 0.002
+    out = Path(args.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+
+    def log(m):
+        print(m, flush=True)
+
+    cache = Path(args.cache)
+    cache.mkdir(parents=True, exist_ok=True)
+    header = bc.machine_header("bench_nonlinear.py", sys.argv[1:] if argv is None else argv)
+    bins = {"this": bc.plate_bin(), "baseline": build_baseline(args.baseline, cache, log)}
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        doc = {"header": header, "baseline": args.baseline, "a": part_a(args, bins, work, log), "b": part_b(args, bins, work, log),
+               "c": part_c(args, bins, work, log)}
+    bc.write_json(out / "nonlinear.json", doc)
+    write_md(doc, out / "nonlinear.md")
+    log(f"wrote {out / 'nonlinear.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
