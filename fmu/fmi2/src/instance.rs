@@ -370,13 +370,8 @@ impl<M: FmuModel> Instance<M> {
     /// continuous states only through fmi2SetContinuousStates).
     pub fn check_settable(&self, v: &Variable) -> Result<(), String> {
         use Causality as C;
-        let what = format!(
-            "variable '{}' (vr {}, causality {}, variability {})",
-            v.name,
-            v.vr,
-            v.causality.as_str(),
-            v.variability.as_str()
-        );
+        // formatted only into a refusal: an accepted set allocates nothing
+        let what = Describe(v);
         if v.variability == Variability::Constant {
             return Err(format!("{what} is a constant and cannot be set"));
         }
@@ -425,5 +420,23 @@ impl<M: FmuModel> Instance<M> {
             last_step_status: self.last_step_status,
             step_size: self.step_size,
         }
+    }
+}
+
+/// "variable 'name' (vr …, causality …, variability …)": how a refusal of
+/// fmi2Set* names the variable.
+struct Describe<'a>(&'a Variable);
+
+impl std::fmt::Display for Describe<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let v = self.0;
+        write!(
+            f,
+            "variable '{}' (vr {}, causality {}, variability {})",
+            v.name,
+            v.vr,
+            v.causality.as_str(),
+            v.variability.as_str()
+        )
     }
 }

@@ -418,11 +418,11 @@ impl PlateFmu {
         let tau = self.tau_drive;
         let max_steps = self.max_steps as u64;
         self.ensure_sim()?;
-        let bounds = self.bounds.clone().expect("bounds are built with the simulation");
+        let bounds = self.bounds.as_ref().expect("bounds are built with the simulation");
         let sim = self.sim.as_mut().unwrap();
         let t0 = sim.t();
-        let from = format!("fmi2DoStep from t = {t0:e} s with h = {h:e} s");
-        if let Some(e) = phase_refusal(&bounds, h, &from) {
+        let from = StepFrom { t0, h };
+        if let Some(e) = phase_refusal(bounds, h, &from) {
             return Err(e);
         }
         if let Some(hp) = sim.proposed_step() {
@@ -470,7 +470,21 @@ impl PlateFmu {
 
 /// The terminating refusal of a step longer than the fastest mode's phase
 /// allows (`Bounds::max_step`), shared by both hub drives' doStep.
-fn phase_refusal(bounds: &Bounds, h: f64, from: &str) -> Option<ModelError> {
+/// "fmi2DoStep from t = … s with h = … s", the head of a doStep's refusal
+/// or failure message: formatted only when one is written, so a successful
+/// step allocates nothing for it.
+struct StepFrom {
+    t0: f64,
+    h: f64,
+}
+
+impl std::fmt::Display for StepFrom {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "fmi2DoStep from t = {:e} s with h = {:e} s", self.t0, self.h)
+    }
+}
+
+fn phase_refusal(bounds: &Bounds, h: f64, from: &StepFrom) -> Option<ModelError> {
     (h > bounds.max_step()).then(|| {
         ModelError::Terminate(format!(
             "{from} refused: the step spans omega_top h = {:.3e} rad of the fastest mode (omega_top = {:.4e} rad/s), more than {:.0e} rad, over which its phase is lost to round-off; the longest step is {:.3e} s",
@@ -553,12 +567,12 @@ impl FmuModel for PlateFmu {
         let (w0, wd) = (self.omega, self.omega_dot);
         let max_steps = self.max_steps as u64;
         self.ensure_sim()?;
-        let bounds = self.bounds.clone().expect("bounds are built with the simulation");
+        let bounds = self.bounds.as_ref().expect("bounds are built with the simulation");
         let sim = self.sim.as_mut().unwrap();
         let t0 = sim.t();
-        let from = format!("fmi2DoStep from t = {t0:e} s with h = {h:e} s");
+        let from = StepFrom { t0, h };
         // Refused at once where the step makes the outcome predictable.
-        if let Some(e) = phase_refusal(&bounds, h, &from) {
+        if let Some(e) = phase_refusal(bounds, h, &from) {
             return Err(e);
         }
         let w1 = w0 + wd * h;
