@@ -119,6 +119,27 @@ fn pair_tables(p: &Plate, keep: bool, sizes: &cost::Sizes, progress: &mut Progre
     (pairs, r, g)
 }
 
+/// The pair products c_k = q_i q_j into s.pc.
+fn pair_products(pairs: &[(usize, usize)], q3: &[f64], s: &mut Scratch) {
+    for (k, &(i, j)) in pairs.iter().enumerate() {
+        s.pc[k] = q3[i] * q3[j];
+    }
+}
+
+/// The pair forces into the transverse force: s.f3_i += Σ_k (∂c_k/∂q_i) T_k
+/// with T in s.pt (∂c_(ii)/∂q_i = 2 q_i, ∂c_(ij)/∂q_i = q_j).
+fn scatter_pair_forces(pairs: &[(usize, usize)], q3: &[f64], s: &mut Scratch) {
+    for (k, &(i, j)) in pairs.iter().enumerate() {
+        let t = s.pt[k];
+        if i == j {
+            s.f3[i] += 2.0 * t * q3[i];
+        } else {
+            s.f3[i] += t * q3[j];
+            s.f3[j] += t * q3[i];
+        }
+    }
+}
+
 /// A square matrix made exactly symmetric, (m + mᵀ)/2.
 fn symmetrised(mut m: DMatrix<f64>) -> DMatrix<f64> {
     let t = m.transpose();
@@ -205,9 +226,7 @@ impl Plate {
         omega_dot: f64,
         s: &mut Scratch,
     ) {
-        for (k, &(i, j)) in qd.pairs.iter().enumerate() {
-            s.pc[k] = q3[i] * q3[j];
-        }
+        pair_products(&qd.pairs, q3, s);
         if let Some(rd) = &qd.condensed {
             // T = H c + ω² b_c + ω̇ b_e: the whole membrane on the pairs
             s.pt.gemv(1.0, &rd.h, &s.pc, 0.0);
@@ -227,15 +246,7 @@ impl Plate {
             self.transverse_membrane_force(s);
         }
         // the pair forces: f3_i += Σ_k (∂c_k/∂q_i) T_k
-        for (k, &(i, j)) in qd.pairs.iter().enumerate() {
-            let t = s.pt[k];
-            if i == j {
-                s.f3[i] += 2.0 * t * q3[i];
-            } else {
-                s.f3[i] += t * q3[j];
-                s.f3[j] += t * q3[i];
-            }
-        }
+        scatter_pair_forces(&qd.pairs, q3, s);
     }
 
     /// The membrane's forces of the `full` level through [`FullPairs`]:
@@ -243,23 +254,13 @@ impl Plate {
     /// K_mm q_m + r c) and the transverse ones into s.f3 (same values as the
     /// point evaluation).
     pub(super) fn full_pairs_membrane_force(&self, fp: &FullPairs, q3: &[f64], qm: &[f64], s: &mut Scratch) {
-        for (k, &(i, j)) in fp.pairs.iter().enumerate() {
-            s.pc[k] = q3[i] * q3[j];
-        }
+        pair_products(&fp.pairs, q3, s);
         s.qm.copy_from_slice(qm);
         s.fm.gemv(1.0, self.asm.kmm.as_ref().unwrap(), &s.qm, 0.0);
         s.fm.gemv(1.0, &fp.r, &s.pc, 1.0);
         s.pt.gemv_tr(1.0, &fp.r, &s.qm, 0.0);
         s.pt.gemv(1.0, &fp.g, &s.pc, 1.0);
         s.f3.fill(0.0);
-        for (k, &(i, j)) in fp.pairs.iter().enumerate() {
-            let t = s.pt[k];
-            if i == j {
-                s.f3[i] += 2.0 * t * q3[i];
-            } else {
-                s.f3[i] += t * q3[j];
-                s.f3[j] += t * q3[i];
-            }
-        }
+        scatter_pair_forces(&fp.pairs, q3, s);
     }
 }

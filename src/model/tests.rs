@@ -10,6 +10,15 @@ fn cfg(json: &str) -> Config {
     Config::from_json(json).unwrap()
 }
 
+/// Pseudo-random numbers in [−1, 1) from a 64-bit LCG seeded with `seed`
+/// (the same sequence on every machine).
+fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+}
+
 fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(1e-300)
 }
@@ -360,11 +369,7 @@ fn quadratic_membrane_equals_point_evaluation() {
         slow.quad = None;
         let n = fast.nd;
         let (mut sf, mut sm, mut ss) = (fast.scratch(), mid.scratch(), slow.scratch());
-        let mut seed = 7u64;
-        let mut rnd = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut rnd = uniform(7);
         for trial in 0..5 {
             // up to several thicknesses: the von Kármán terms dominate
             let amp = cfg.plate.h * [0.01, 0.3, 1.0, 3.0, 10.0][trial];
@@ -414,11 +419,7 @@ fn condensed_outputs_equal_point_evaluation() {
         slow.red = None;
         let n = fast.nd;
         let (mut sf, mut ss) = (fast.scratch(), slow.scratch());
-        let mut seed = 11u64;
-        let mut rnd = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut rnd = uniform(11);
         for trial in 0..5 {
             let amp = cfg.plate.h * [0.01, 0.3, 1.0, 3.0, 10.0][trial];
             let q: Vec<f64> = (0..n).map(|i| amp * rnd() / (1.0 + i as f64)).collect();
@@ -463,11 +464,7 @@ fn full_pairs_equal_point_evaluation() {
         slow.fpairs = None;
         let (n, n3) = (fast.nd, fast.asm.n3);
         let (mut sf, mut ss) = (fast.scratch(), slow.scratch());
-        let mut seed = 5u64;
-        let mut rnd = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut rnd = uniform(5);
         for trial in 0..5 {
             let amp = cfg.plate.h * [0.01, 0.3, 1.0, 3.0, 10.0][trial];
             // in-plane coordinates of the order of the von Kármán strains' response
