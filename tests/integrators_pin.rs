@@ -41,6 +41,52 @@ impl Hash {
     }
 }
 
+/// A trajectory hash and a saved-state hash, fed separately (and, until the
+/// saved-state format changes, also the combined hash recorded before).
+struct Split {
+    /// Everything but saved states and restore messages: results, observed
+    /// output, interpolation, statistics, rollbacks.
+    t: Hash,
+    /// Saved states and the messages of refused restores.
+    s: Hash,
+    /// The combined hash of the pins recorded before the split.
+    c: Hash,
+}
+
+impl Split {
+    fn new() -> Split {
+        Split { t: Hash::new(), s: Hash::new(), c: Hash::new() }
+    }
+    fn u(&mut self, v: u64) {
+        self.t.u(v);
+        self.c.u(v);
+    }
+    fn f(&mut self, v: f64) {
+        self.t.f(v);
+        self.c.f(v);
+    }
+    fn all(&mut self, v: &[f64]) {
+        self.t.all(v);
+        self.c.all(v);
+    }
+    fn s(&mut self, v: &str) {
+        self.t.s(v);
+        self.c.s(v);
+    }
+    /// Into the trajectory hash only (what the combined hash did not have).
+    fn t_only(&mut self, v: &[f64]) {
+        self.t.all(v);
+    }
+    fn saved(&mut self, v: &[f64]) {
+        self.s.all(v);
+        self.c.all(v);
+    }
+    fn saved_msg(&mut self, v: &str) {
+        self.s.s(v);
+        self.c.s(v);
+    }
+}
+
 /// Forced oscillator with a cubic spring: x'' + 0.1 x' + x + x³ = sin(1.3 t).
 struct Duffing;
 impl OdeSystem for Duffing {
@@ -80,8 +126,8 @@ impl OdeSystem for VanDerPol {
     }
 }
 
-fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_end: f64) -> u64 {
-    let mut h = Hash::new();
+fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_end: f64) -> [u64; 3] {
+    let mut h = Split::new();
     integ.reset(0.0, y0);
     // many short calls
     let n = 40;
@@ -95,7 +141,7 @@ fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_e
     h.u(s.steps_rejected);
     h.u(s.rhs_evaluations);
     let saved = integ.save();
-    h.all(&saved);
+    h.saved(&saved);
     // one long observed call
     let mut obs = Vec::new();
     integ
@@ -120,11 +166,14 @@ fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_e
     let before = integ.save();
     assert!(integ.advance(sys, 3.0 * t_end, 3).is_err());
     assert_eq!(integ.save(), before);
-    h.all(&before);
-    h.0
+    h.saved(&before);
+    // the rolled-back state, in the trajectory part too
+    h.t_only(integ.y());
+    h.t_only(&[integ.t(), integ.proposed_step().unwrap_or(-1.0)]);
+    [h.t.0, h.s.0, h.c.0]
 }
 
-fn hashes() -> Vec<(&'static str, u64)> {
+fn hashes() -> Vec<(&'static str, [u64; 3])> {
     let tol = |rtol: f64, atol: f64| Tolerances { rtol, atol };
     let mut v = Vec::new();
     for (rtol, atol) in [(1e-10, 1e-12), (1e-5, 1e-8)] {
@@ -150,15 +199,51 @@ fn hashes() -> Vec<(&'static str, u64)> {
 fn explicit_rk_results_are_pinned_bit_for_bit() {
     let got = hashes();
     if std::env::var("PIN_PRINT").is_ok() {
-        for (n, h) in &got {
-            println!("{n}: {h:#018x}");
+        for (n, [t, s, c]) in &got {
+            println!("{n}: trajectory {t:#018x}, saved {s:#018x}, combined {c:#018x}");
         }
     }
-    let want: [u64; 12] = PINNED;
-    for ((name, h), w) in got.iter().zip(want) {
-        assert_eq!(*h, w, "{name}: {h:#018x} != pinned {w:#018x}");
+    assert_eq!(got.len(), PINNED.len());
+    for (i, (name, [t, s, c])) in got.iter().enumerate() {
+        let (wt, ws, wc) = (PINNED_TRAJECTORY[i], PINNED_SAVED[i], PINNED[i]);
+        assert_eq!(*t, wt, "{name}: trajectory {t:#018x} != pinned {wt:#018x}");
+        assert_eq!(*s, ws, "{name}: saved states {s:#018x} != pinned {ws:#018x}");
+        assert_eq!(*c, wc, "{name}: combined {c:#018x} != pinned {wc:#018x}");
     }
 }
+
+/// The trajectory part (order of [`hashes`]): split from [`PINNED`] with
+/// the integrators unchanged.
+const PINNED_TRAJECTORY: [u64; 12] = [
+    0x55b1e004dd520873,
+    0xd5db8b0bde4db298,
+    0xb951a8742cd31c3a,
+    0x66402e9016a1908b,
+    0x709c6b0ca2b1045a,
+    0x2b207a49de43cae2,
+    0x8514307e70c1da12,
+    0x9c8b1a2c0d9f5e0e,
+    0x848224f5f941d99d,
+    0x248deac94b54cbb5,
+    0x9b321e1dc62e2311,
+    0xf7cdc635479f3824,
+];
+
+/// The saved states and restore messages (order of [`hashes`]).
+const PINNED_SAVED: [u64; 12] = [
+    0x8999144a5b9e793a,
+    0xcd7c1bc5a1c47e84,
+    0x93e3a3f52232f223,
+    0xc762d828eb5d195d,
+    0xeffbfdcc16ba8b47,
+    0x6390d4b1dcf3052f,
+    0x0c2edae5eef73e19,
+    0x88929edca23e2170,
+    0x7a047e60acd0db3f,
+    0x14ffc68e1e357438,
+    0x47941569db9c6138,
+    0x205fceddc94144b4,
+];
 
 /// Recorded from the per-method implementations (order of [`hashes`]).
 const PINNED: [u64; 12] = [

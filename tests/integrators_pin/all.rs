@@ -6,7 +6,7 @@
 //! (src/integrators/state.rs); a change of any bit or message fails here.
 //! `PIN_PRINT=1 cargo test --release --test integrators_pin -- --nocapture`
 //! prints the hashes.
-use super::{Duffing, Hash};
+use super::{Duffing, Split};
 use nalgebra::DMatrix;
 use rotating_plate::integrators::{
     CachedExp, Dop853, Dopri5, Integrator, LinearAuto, Magnus4, OdeSystem, Radau5, Tolerances,
@@ -92,9 +92,9 @@ impl OdeSystem for Spun {
     }
 }
 
-fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_end: f64) -> u64 {
-    let mut h = Hash::new();
-    let res = |h: &mut Hash, r: Result<(), rotating_plate::integrators::IntegrationError>| match r {
+fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_end: f64) -> [u64; 3] {
+    let mut h = Split::new();
+    let res = |h: &mut Split, r: Result<(), rotating_plate::integrators::IntegrationError>| match r {
         Ok(()) => h.u(1),
         Err(e) => h.s(&format!("{e:?}")),
     };
@@ -110,7 +110,7 @@ fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_e
     let s = integ.stats();
     h.s(&format!("{s:?}"));
     let saved = integ.save();
-    h.all(&saved);
+    h.saved(&saved);
     let mut obs = Vec::new();
     let r = integ.advance_observed(sys, 2.0 * t_end, 100_000, t_end + 0.013 * t_end, 0.0371 * t_end, &mut |t, y| {
         obs.push(t);
@@ -134,9 +134,10 @@ fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_e
     let before = integ.save();
     let r = integ.advance(sys, 3.0 * t_end, 3);
     res(&mut h, r);
-    h.all(&integ.save());
-    h.all(&before);
+    h.saved(&integ.save());
+    h.saved(&before);
     h.all(integ.y());
+    h.t_only(&[integ.t(), integ.proposed_step().unwrap_or(-1.0)]);
     // bad arguments
     let r = integ.advance(sys, f64::NAN, 10);
     res(&mut h, r);
@@ -150,32 +151,36 @@ fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_e
     // restore errors
     let mut bad = before.clone();
     bad.push(1.0);
-    h.s(&format!("{:?}", integ.restore(&bad)));
+    h.saved_msg(&format!("{:?}", integ.restore(&bad)));
     let mut bad = before.clone();
     bad[0] = f64::NAN;
-    h.s(&format!("{:?}", integ.restore(&bad)));
+    h.saved_msg(&format!("{:?}", integ.restore(&bad)));
     let mut bad = before.clone();
     bad[1] = -3.0;
-    h.s(&format!("{:?}", integ.restore(&bad)));
+    h.saved_msg(&format!("{:?}", integ.restore(&bad)));
     let mut bad = before.clone();
     let l = bad.len();
     bad[l - 1] = 0.5;
-    h.s(&format!("{:?}", integ.restore(&bad)));
-    h.s(&format!("{:?}", integ.restore(&before[..3])));
-    h.all(&integ.save());
+    h.saved_msg(&format!("{:?}", integ.restore(&bad)));
+    h.saved_msg(&format!("{:?}", integ.restore(&before[..3])));
+    h.saved(&integ.save());
+    // refused restores leave the integrator as it was
+    h.t_only(integ.y());
+    h.t_only(&[integ.t(), integ.proposed_step().unwrap_or(-1.0)]);
+    h.t.s(&format!("{:?}", integ.stats()));
     // tolerances change and reset to another dimension and back
     integ.set_tolerances(Tolerances { rtol: 1e-4, atol: 1e-7 });
     let r = integ.advance(sys, 4.0 * t_end, 100_000);
     res(&mut h, r);
     h.all(integ.y());
     h.s(&format!("{:?}", integ.stats()));
-    h.0
+    [h.t.0, h.s.0, h.c.0]
 }
 
 #[test]
 fn every_integrator_is_bit_for_bit_as_recorded() {
     let tol = |rtol: f64, atol: f64| Tolerances { rtol, atol };
-    let mut v: Vec<(String, u64)> = Vec::new();
+    let mut v: Vec<(String, [u64; 3])> = Vec::new();
     for (rtol, atol) in [(1e-10, 1e-12), (1e-5, 1e-8)] {
         let mut r = Radau5::new(2, tol(rtol, atol));
         v.push((format!("radau5 duffing {rtol}"), exercise(&mut r, &mut Duffing, &[1.0, 0.0], 10.0)));
@@ -198,15 +203,76 @@ fn every_integrator_is_bit_for_bit_as_recorded() {
             v.push((format!("auto spun {ws} {rtol} switches {}", a.switches), hsh));
         }
     }
-    let got: String = v.iter().map(|(n, h)| format!("{n}: {h:#018x}\n")).collect();
+    let lines = |k: usize| -> String { v.iter().map(|(n, h)| format!("{n}: {:#018x}\n", h[k])).collect() };
+    let (trajectory, saved, combined) = (lines(0), lines(1), lines(2));
     if std::env::var_os("PIN_PRINT").is_some() {
-        print!("{got}");
+        print!("trajectory:\n{trajectory}saved:\n{saved}combined:\n{combined}");
     }
-    for (g, e) in got.lines().zip(EXPECTED.lines()) {
-        assert_eq!(g, e, "integrator bits changed");
+    for (got, expected, what) in [
+        (&trajectory, EXPECTED_TRAJECTORY, "integrator results changed"),
+        (&saved, EXPECTED_SAVED, "saved states or restore messages changed"),
+        (&combined, EXPECTED, "integrator bits changed"),
+    ] {
+        for (g, e) in got.lines().zip(expected.lines()) {
+            assert_eq!(g, e, "{what}");
+        }
+        assert_eq!(got.lines().count(), expected.lines().count(), "{what}");
     }
-    assert_eq!(got.lines().count(), EXPECTED.lines().count());
 }
+
+/// The trajectory part of [`EXPECTED`]: results, observed output,
+/// interpolation, statistics, rollbacks and the messages of bad arguments
+/// (split from it with the integrators unchanged).
+const EXPECTED_TRAJECTORY: &str = "\
+radau5 duffing 0.0000000001: 0x98c7c40a096f71a9
+radau5 vdp5 0.0000000001: 0xdbf989895401b744
+radau5 vdp1000 0.0000000001: 0x0b21f3b2f7a5e786
+dopri5 vdp 0.0000000001: 0x39197817dfea29fe
+dop853 duffing 0.0000000001: 0x5490fd976dbae64b
+magnus spun 0.5 0.0000000001: 0x3623538a16c1b59b
+cexp spun 0.5 0.0000000001: 0xcdd1b3a41d8cfa30
+auto spun 0.5 0.0000000001 switches 6: 0x76eb4ec9444bf086
+magnus spun 20 0.0000000001: 0x4081b6a41546b630
+cexp spun 20 0.0000000001: 0x7dfb47a56b2e3e03
+auto spun 20 0.0000000001 switches 6: 0xeb02876888367872
+radau5 duffing 0.00001: 0xf0235b822aba6b76
+radau5 vdp5 0.00001: 0x5b4d217c60f59206
+radau5 vdp1000 0.00001: 0xdfe6997248a76ab7
+dopri5 vdp 0.00001: 0x1b66dce94e94b8a1
+dop853 duffing 0.00001: 0x5cb09a02a470628f
+magnus spun 0.5 0.00001: 0xf3866f8432d8c1ed
+cexp spun 0.5 0.00001: 0x34ae7dde70e5a9f2
+auto spun 0.5 0.00001 switches 0: 0xa2fd43f2560b267f
+magnus spun 20 0.00001: 0xbbc16e6bc5af9103
+cexp spun 20 0.00001: 0x3da0dfa9357e8e4b
+auto spun 20 0.00001 switches 6: 0xe1c20fe3fea850e9
+";
+
+/// The saved-state part: saved states and the messages of refused restores.
+const EXPECTED_SAVED: &str = "\
+radau5 duffing 0.0000000001: 0xf40f1ed379a731ae
+radau5 vdp5 0.0000000001: 0x10e03b5afecd5804
+radau5 vdp1000 0.0000000001: 0xa1b052bf3957c1f5
+dopri5 vdp 0.0000000001: 0x4d8d52cea289910f
+dop853 duffing 0.0000000001: 0x0e02a5a72b2b743c
+magnus spun 0.5 0.0000000001: 0x6d68527d872310c6
+cexp spun 0.5 0.0000000001: 0xe7b06e4e162bf3ef
+auto spun 0.5 0.0000000001 switches 6: 0x83716cff0f800a40
+magnus spun 20 0.0000000001: 0xd3772e7a1990e985
+cexp spun 20 0.0000000001: 0x1cd911dc2667d568
+auto spun 20 0.0000000001 switches 6: 0xff8877ac4640afc7
+radau5 duffing 0.00001: 0x8b228e76c1c7742c
+radau5 vdp5 0.00001: 0x4a44f08ef0e39d8e
+radau5 vdp1000 0.00001: 0x9b62cfff77044bab
+dopri5 vdp 0.00001: 0xa8aaedcb3bc7b1ee
+dop853 duffing 0.00001: 0x45946ac6c59a1107
+magnus spun 0.5 0.00001: 0xccb44ecf4e194fc5
+cexp spun 0.5 0.00001: 0x47dd715ff5d7302c
+auto spun 0.5 0.00001 switches 0: 0xee7ca48473f3d2e5
+magnus spun 20 0.00001: 0x119dd3d96b13707a
+cexp spun 20 0.00001: 0x412a8ad5d94adde5
+auto spun 20 0.00001 switches 6: 0x24d9bba040c67bea
+";
 
 const EXPECTED: &str = "\
 radau5 duffing 0.0000000001: 0x82603cb0b81b446d
