@@ -6,7 +6,7 @@
 //! (src/integrators/state.rs); a change of any bit or message fails here.
 //! `PIN_PRINT=1 cargo test --release --test integrators_pin -- --nocapture`
 //! prints the hashes.
-use super::{Duffing, Split};
+use super::{Duffing, Hash, Split};
 use nalgebra::DMatrix;
 use rotating_plate::integrators::{
     CachedExp, Dop853, Dopri5, Integrator, LinearAuto, Magnus4, OdeSystem, Radau5, Tolerances,
@@ -164,17 +164,25 @@ fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_e
     h.saved_msg(&format!("{:?}", integ.restore(&bad)));
     h.saved_msg(&format!("{:?}", integ.restore(&before[..3])));
     h.saved(&integ.save());
-    // refused restores leave the integrator as it was
-    h.t_only(integ.y());
-    h.t_only(&[integ.t(), integ.proposed_step().unwrap_or(-1.0)]);
-    h.t.s(&format!("{:?}", integ.stats()));
-    // tolerances change and reset to another dimension and back
+    // The combined hash went on from whatever the restores above left (the
+    // f64-vector states took some of the spoiled ones); the trajectory part
+    // goes on from the rolled-back state `before`, restored, so that it
+    // does not depend on which spoiled states a format accepts.
+    continuation(integ, sys, t_end, &mut h.c);
+    integ.restore(&before).unwrap();
+    continuation(integ, sys, t_end, &mut h.t);
+    [h.t.0, h.s.0, h.c.0]
+}
+
+/// A tolerance change, and on.
+fn continuation(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, t_end: f64, h: &mut Hash) {
     integ.set_tolerances(Tolerances { rtol: 1e-4, atol: 1e-7 });
-    let r = integ.advance(sys, 4.0 * t_end, 100_000);
-    res(&mut h, r);
+    match integ.advance(sys, 4.0 * t_end, 100_000) {
+        Ok(()) => h.u(1),
+        Err(e) => h.s(&format!("{e:?}")),
+    }
     h.all(integ.y());
     h.s(&format!("{:?}", integ.stats()));
-    [h.t.0, h.s.0, h.c.0]
 }
 
 #[test]
@@ -224,28 +232,28 @@ fn every_integrator_is_bit_for_bit_as_recorded() {
 /// interpolation, statistics, rollbacks and the messages of bad arguments
 /// (split from it with the integrators unchanged).
 const EXPECTED_TRAJECTORY: &str = "\
-radau5 duffing 0.0000000001: 0x98c7c40a096f71a9
-radau5 vdp5 0.0000000001: 0xdbf989895401b744
-radau5 vdp1000 0.0000000001: 0x0b21f3b2f7a5e786
-dopri5 vdp 0.0000000001: 0x39197817dfea29fe
-dop853 duffing 0.0000000001: 0x5490fd976dbae64b
-magnus spun 0.5 0.0000000001: 0x3623538a16c1b59b
-cexp spun 0.5 0.0000000001: 0xcdd1b3a41d8cfa30
-auto spun 0.5 0.0000000001 switches 6: 0x76eb4ec9444bf086
-magnus spun 20 0.0000000001: 0x4081b6a41546b630
-cexp spun 20 0.0000000001: 0x7dfb47a56b2e3e03
-auto spun 20 0.0000000001 switches 6: 0xeb02876888367872
-radau5 duffing 0.00001: 0xf0235b822aba6b76
-radau5 vdp5 0.00001: 0x5b4d217c60f59206
-radau5 vdp1000 0.00001: 0xdfe6997248a76ab7
-dopri5 vdp 0.00001: 0x1b66dce94e94b8a1
-dop853 duffing 0.00001: 0x5cb09a02a470628f
-magnus spun 0.5 0.00001: 0xf3866f8432d8c1ed
-cexp spun 0.5 0.00001: 0x34ae7dde70e5a9f2
-auto spun 0.5 0.00001 switches 0: 0xa2fd43f2560b267f
-magnus spun 20 0.00001: 0xbbc16e6bc5af9103
-cexp spun 20 0.00001: 0x3da0dfa9357e8e4b
-auto spun 20 0.00001 switches 6: 0xe1c20fe3fea850e9
+radau5 duffing 0.0000000001: 0x979305caadaec5c6
+radau5 vdp5 0.0000000001: 0x6875ef66d698c180
+radau5 vdp1000 0.0000000001: 0x4f4cd9714048e210
+dopri5 vdp 0.0000000001: 0x9f10be7c39c38a80
+dop853 duffing 0.0000000001: 0xd44bc30fabaa0f48
+magnus spun 0.5 0.0000000001: 0x011ef29fccd67f45
+cexp spun 0.5 0.0000000001: 0x50f9a77bd8cf2605
+auto spun 0.5 0.0000000001 switches 6: 0xbd03253faa4c09e4
+magnus spun 20 0.0000000001: 0x8003e690b7e01a7f
+cexp spun 20 0.0000000001: 0xc40b8ebd8443f64d
+auto spun 20 0.0000000001 switches 6: 0xc23a28323bdf8201
+radau5 duffing 0.00001: 0xee081ff14e9aa008
+radau5 vdp5 0.00001: 0xc96e58988f0b2850
+radau5 vdp1000 0.00001: 0x377c3a3303296116
+dopri5 vdp 0.00001: 0xc1048a7ba9ae1905
+dop853 duffing 0.00001: 0x073320f9d4e424c2
+magnus spun 0.5 0.00001: 0x856d1ea6eb5ef6c9
+cexp spun 0.5 0.00001: 0xb05feb61c9b20acf
+auto spun 0.5 0.00001 switches 0: 0x09a05a5fe6b2363e
+magnus spun 20 0.00001: 0x3f536b7940d23219
+cexp spun 20 0.00001: 0xfd9a0a0c6d58711e
+auto spun 20 0.00001 switches 6: 0x7c7a903a19b7a385
 ";
 
 /// The saved-state part: saved states and the messages of refused restores.
