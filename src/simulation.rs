@@ -3,9 +3,19 @@
 
 use crate::config::{Config, Drive, Level, Method};
 use crate::integrators::{
-    CachedExp, Dop853, Dopri5, IntegrationError, Integrator, LinearAuto, Magnus4, Radau5, Stats, Tolerances,
+    CachedExp, Dop853, Dopri5, IntegrationError, Integrator, LinearAuto, Magnus4, Radau5, SavedIntegrator, Stats,
+    Tolerances,
 };
 use crate::model::{HubSolve, OutputGroups, Outputs, Plate, PlateSystem, Scratch, TorqueSystem};
+
+/// The saved state of a [`Simulation`] (serde-derived, inside the plate
+/// FMU's state).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SavedSimulation {
+    pub integrator: SavedIntegrator,
+    /// Time of the rigid level (no integrator state there).
+    pub t_rigid: f64,
+}
 
 /// A callback receiving `(t, q, q̇)` at output points.
 pub type StateObserver<'a> = dyn FnMut(f64, &[f64], &[f64]) + 'a;
@@ -323,17 +333,21 @@ impl Simulation {
         self.plate.outputs_in(q, qd, omega, omega_dot, g, &mut self.scratch)
     }
 
-    /// The integrator's internal state (for FMU state save/restore).
-    pub fn save(&self) -> Vec<f64> {
-        let mut v = self.integ.save();
-        v.push(self.t_rigid);
-        v
+    /// The integrator's internal state and the time of the rigid level (for
+    /// FMU state save/restore).
+    pub fn save(&self) -> SavedSimulation {
+        SavedSimulation { integrator: self.integ.save(), t_rigid: self.t_rigid }
     }
 
-    pub fn restore(&mut self, data: &[f64]) -> Result<(), String> {
-        let (last, rest) = data.split_last().ok_or("empty integrator state")?;
-        self.integ.restore(rest)?;
-        self.t_rigid = *last;
+    /// Restore a state of [`Simulation::save`] of a simulation of the same
+    /// structure (the integrator checks method and dimension); a refused
+    /// state leaves the simulation as it was.
+    pub fn restore(&mut self, saved: &SavedSimulation) -> Result<(), String> {
+        if !saved.t_rigid.is_finite() {
+            return Err(format!("saved simulation has non-finite time {}", saved.t_rigid));
+        }
+        self.integ.restore(&saved.integrator)?;
+        self.t_rigid = saved.t_rigid;
         Ok(())
     }
 }

@@ -5,10 +5,11 @@
 //! figures that docs/model.md §8.8 quotes.
 
 use rotating_plate::drive::system::{DriveSystem, InputSource, DIM, I, OMEGA, X_I};
+use rotating_plate::drive::SavedDrive;
 use rotating_plate::drive::{
     Coupling, DriveMethod, DriveOutputs, DriveParams, DriveSimulation, Initial, Inputs, MotorParams, PiParams, Setpoint,
 };
-use rotating_plate::integrators::{fd_jacobian, IntegrationError, OdeSystem};
+use rotating_plate::integrators::{fd_jacobian, IntegrationError, OdeSystem, SavedIntegrator, MAX_SAVED_COUNT};
 use std::f64::consts::PI;
 
 /// The plate's J₀ (kg·m², docs/model.md §7): m a²/3 of the 78.5 kg plate.
@@ -374,33 +375,46 @@ fn save_restore_is_bit_identical_and_refuses_bad_data() {
         assert_eq!(bits(a.state()), end_a.0);
 
         // bad data: refused, the drive untouched
-        let before = bits(&a.save());
-        let mut bad: Vec<(String, Vec<f64>)> = vec![
-            ("empty".into(), vec![]),
-            ("truncated".into(), saved[..saved.len() - 1].to_vec()),
-            ("header only".into(), saved[..7].to_vec()),
-            ("extended".into(), [saved.clone(), vec![0.0]].concat()),
-        ];
-        for k in 0..saved.len() {
+        let before = a.save();
+        let mut bad: Vec<(String, SavedDrive)> = Vec::new();
+        let mut v = saved.clone();
+        v.integrator.step_mut().y.pop();
+        bad.push(("one state fewer".into(), v));
+        let mut v = saved.clone();
+        v.integrator.step_mut().y.push(0.0);
+        bad.push(("one state more".into(), v));
+        let mut v = saved.clone();
+        v.integrator = SavedIntegrator::Magnus4(saved.integrator.step().clone());
+        bad.push(("another method".into(), v));
+        for k in 0..5 {
             for x in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
                 let mut v = saved.clone();
-                v[k] = x;
-                bad.push((format!("entry {k} = {x}"), v));
+                v.inputs[k] = x;
+                bad.push((format!("input {k} = {x}"), v));
             }
         }
+        for k in 0..saved.clone().integrator.floats_mut().len() {
+            for x in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                let mut v = saved.clone();
+                *v.integrator.floats_mut()[k] = x;
+                bad.push((format!("integrator float {k} = {x}"), v));
+            }
+        }
+        for k in 0..saved.clone().integrator.counters_mut().len() {
+            let mut v = saved.clone();
+            *v.integrator.counters_mut()[k] = MAX_SAVED_COUNT + 1;
+            bad.push((format!("integrator counter {k} over the limit"), v));
+        }
         let mut v = saved.clone();
-        v[4] = -1.0; // J_load
+        v.inputs[3] = -1.0; // J_load
         bad.push(("negative J_load".into(), v));
         let mut v = saved.clone();
-        v[6] = 0.5; // evaluation counter
-        bad.push(("fractional counter".into(), v));
-        let mut v = saved.clone();
-        v[0] += 1.0;
-        bad.push(("tag".into(), v));
+        v.evaluations = MAX_SAVED_COUNT + 1;
+        bad.push(("evaluation counter over the limit".into(), v));
         for (what, v) in &bad {
             let r = a.restore(v);
             assert!(r.is_err(), "{method:?}: {what} accepted");
-            assert_eq!(bits(&a.save()), before, "{method:?}: {what} changed the drive");
+            assert_eq!(a.save(), before, "{method:?}: {what} changed the drive");
         }
         println!("{method:?}: {} corrupted states refused, drive unchanged", bad.len());
     }
@@ -411,13 +425,9 @@ fn failed_advance_changes_nothing() {
     let p = DriveParams { setpoint: paper_spinup(), ..DriveParams::default() };
     let mut s = DriveSimulation::new(p).unwrap();
     s.advance(1.0, 1_000_000).unwrap();
-    // the saved state without its work counter (entry 6), which counts the
+    // the saved state without its work counter, which counts the
     // evaluations of failed calls too
-    let saved = |s: &DriveSimulation| {
-        let mut v = bits(&s.save());
-        v.remove(6);
-        v
-    };
+    let saved = |s: &DriveSimulation| SavedDrive { evaluations: 0, ..s.save() };
     let before = saved(&s);
     let evals = s.evaluations;
     assert!(matches!(s.advance(f64::NAN, 100), Err(IntegrationError::BadArgument(_))));

@@ -34,7 +34,7 @@ use fmi2_layer::types::fmi2Status::*;
 use fmi2_layer::types::*;
 use rotating_plate::config::Config;
 use rotating_plate::fmu::plate::variables::{self, vr};
-use rotating_plate::fmu::plate::PlateFmu;
+use rotating_plate::fmu::plate::{PlateFmu, PlateState};
 use std::collections::{HashMap, HashSet};
 use std::ffi::CString;
 use std::os::raw::c_void;
@@ -1242,12 +1242,16 @@ fn drive_to_step_complete(f: &Fmu, ctx: &str) {
     }
 }
 
-/// A state with a valid envelope and checksum whose model bytes are mutated.
+/// A state with a valid envelope and checksum whose model bytes are mutated:
+/// bytes flipped, cut or appended, or the decoded [`PlateState`] spoiled
+/// (another structure, non-finite or absurd numbers, counters over the
+/// limit, Model Exchange states of another length) and encoded again.
 fn craft(rng: &mut XorShift, bytes: &[u8], guid: &str, other: &Setup) -> Vec<u8> {
     let mut b = FmuStateBox::deserialize(bytes, guid).expect("own serialized state");
     let m = &mut b.model;
-    let cfg_len = u64::from_le_bytes(m[..8].try_into().unwrap()) as usize;
-    match rng.below(9) {
+    let mut st: PlateState = postcard::from_bytes(m).expect("own model state");
+    let absurd = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, -1e300, 1e300, -1.0, 0.0, 1e18];
+    match rng.below(10) {
         0 => {
             let k = rng.below(m.len() as u64) as usize;
             m[k] ^= 1 << rng.below(8);
@@ -1259,46 +1263,56 @@ fn craft(rng: &mut XorShift, bytes: &[u8], guid: &str, other: &Setup) -> Vec<u8>
         2 => m.extend((0..1 + rng.below(16)).map(|_| rng.next() as u8)),
         3 => {
             // the configuration text of another structure
-            let text = Config::from_json(other_json(other)).unwrap().canonical();
-            let mut n = (text.len() as u64).to_le_bytes().to_vec();
-            n.extend_from_slice(text.as_bytes());
-            n.extend_from_slice(&m[8 + cfg_len..]);
-            *m = n;
+            st.config = Config::from_json(other_json(other)).unwrap().canonical();
+            *m = postcard::to_stdvec(&st).unwrap();
         }
         4 => {
-            // absurd lengths
+            // an absurd length (varint) in place of the configuration's
             let v = rng.pick(&[u64::MAX, u64::MAX / 2, 1 << 40, m.len() as u64, 0]);
-            m[..8].copy_from_slice(&v.to_le_bytes());
+            let mut n = postcard::to_stdvec(&v).unwrap();
+            n.extend_from_slice(&m[1..]);
+            *m = n;
         }
         5 => {
-            // non-finite or absurd numbers among the f64 after the configuration
-            let tail = m.len() - (8 + cfg_len);
-            if tail >= 8 {
-                let k = 8 + cfg_len + 8 * rng.below(tail as u64 / 8) as usize;
-                let v = rng.pick(&[f64::NAN, f64::INFINITY, -1e300, 1e300, -1.0, 0.0, 1e18]);
-                if k + 8 <= m.len() {
-                    m[k..k + 8].copy_from_slice(&v.to_le_bytes());
+            // non-finite or absurd numbers among the state's floats
+            let v = rng.pick(&absurd);
+            match rng.below(4) {
+                0 => st.omega = v,
+                1 => st.t_start = v,
+                2 => st.tau_drive = v,
+                _ => {
+                    if let Some(sim) = &mut st.sim {
+                        let mut f = sim.integrator.floats_mut();
+                        let k = rng.below(f.len() as u64) as usize;
+                        *f[k] = v;
+                    }
                 }
             }
+            *m = postcard::to_stdvec(&st).unwrap();
         }
         6 => {
-            // max_steps / simulation flag
-            let at = 8 + cfg_len + 24;
-            if at + 5 <= m.len() {
-                let v = rng.pick(&[0i32, -1, i32::MIN, 1, i32::MAX]);
-                m[at..at + 4].copy_from_slice(&v.to_le_bytes());
-                if rng.chance(2) {
-                    m[at + 4] = rng.pick(&[0u8, 1, 2, 255]);
-                }
-            }
+            st.max_steps = rng.pick(&[0i32, -1, i32::MIN, 1, i32::MAX]);
+            *m = postcard::to_stdvec(&st).unwrap();
         }
         7 => {
-            // integrator length field
-            let at = 8 + cfg_len + 29;
-            if at + 8 <= m.len() {
-                let v = rng.pick(&[0u64, 1, 2, 7, u64::MAX, 1 << 33]);
-                m[at..at + 8].copy_from_slice(&v.to_le_bytes());
+            // counters over the limit, or another dimension
+            if let Some(sim) = &mut st.sim {
+                if rng.chance(2) {
+                    let mut c = sim.integrator.counters_mut();
+                    let k = rng.below(c.len() as u64) as usize;
+                    *c[k] = rng.pick(&[u64::MAX, rotating_plate::integrators::MAX_SAVED_COUNT + 1]);
+                } else {
+                    sim.integrator.step_mut().y.push(0.0);
+                }
             }
+            *m = postcard::to_stdvec(&st).unwrap();
+        }
+        8 => {
+            // Model Exchange states of another length
+            let (t, mut x) = st.me.take().unwrap_or((0.0, vec![0.0; 3]));
+            x.push(0.0);
+            st.me = Some((t, x));
+            *m = postcard::to_stdvec(&st).unwrap();
         }
         _ => {
             // a random layer state

@@ -4,10 +4,14 @@
 //! on three systems. The hashes were recorded from the integrators as they
 //! were before their step loop became one generic implementation over a
 //! tableau (src/integrators/erk.rs); a change of any result bit fails here.
+//! Trajectory and saved states are hashed apart: the trajectory hashes were
+//! split from the combined ones with the integrators unchanged; the
+//! saved-state hashes (postcard bytes of the serde-derived saved states)
+//! were recorded anew with them.
 //! `PIN_PRINT=1 cargo test --release --test integrators_pin -- --nocapture`
 //! prints the hashes.
 
-use rotating_plate::integrators::{Dop853, Dopri5, Integrator, OdeSystem, Tolerances};
+use rotating_plate::integrators::{Dop853, Dopri5, Integrator, OdeSystem, SavedIntegrator, Tolerances};
 
 /// Every integrator, pinned the same way.
 #[path = "integrators_pin/all.rs"]
@@ -41,49 +45,44 @@ impl Hash {
     }
 }
 
-/// A trajectory hash and a saved-state hash, fed separately (and, until the
-/// saved-state format changes, also the combined hash recorded before).
+/// A trajectory hash and a saved-state hash, fed separately.
 struct Split {
     /// Everything but saved states and restore messages: results, observed
     /// output, interpolation, statistics, rollbacks.
     t: Hash,
-    /// Saved states and the messages of refused restores.
+    /// Saved states (their postcard encoding) and the messages of refused
+    /// restores.
     s: Hash,
-    /// The combined hash of the pins recorded before the split.
-    c: Hash,
 }
 
 impl Split {
     fn new() -> Split {
-        Split { t: Hash::new(), s: Hash::new(), c: Hash::new() }
+        Split { t: Hash::new(), s: Hash::new() }
     }
     fn u(&mut self, v: u64) {
         self.t.u(v);
-        self.c.u(v);
     }
     fn f(&mut self, v: f64) {
         self.t.f(v);
-        self.c.f(v);
     }
     fn all(&mut self, v: &[f64]) {
         self.t.all(v);
-        self.c.all(v);
     }
     fn s(&mut self, v: &str) {
         self.t.s(v);
-        self.c.s(v);
     }
-    /// Into the trajectory hash only (what the combined hash did not have).
+    /// Into the trajectory hash only (what the combined hash of the pins
+    /// before the split did not have).
     fn t_only(&mut self, v: &[f64]) {
         self.t.all(v);
     }
-    fn saved(&mut self, v: &[f64]) {
-        self.s.all(v);
-        self.c.all(v);
+    fn saved(&mut self, v: &SavedIntegrator) {
+        for b in postcard::to_stdvec(v).unwrap() {
+            self.s.u(b as u64);
+        }
     }
     fn saved_msg(&mut self, v: &str) {
         self.s.s(v);
-        self.c.s(v);
     }
 }
 
@@ -126,7 +125,7 @@ impl OdeSystem for VanDerPol {
     }
 }
 
-fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_end: f64) -> [u64; 3] {
+fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_end: f64) -> [u64; 2] {
     let mut h = Split::new();
     integ.reset(0.0, y0);
     // many short calls
@@ -170,10 +169,10 @@ fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_e
     // the rolled-back state, in the trajectory part too
     h.t_only(integ.y());
     h.t_only(&[integ.t(), integ.proposed_step().unwrap_or(-1.0)]);
-    [h.t.0, h.s.0, h.c.0]
+    [h.t.0, h.s.0]
 }
 
-fn hashes() -> Vec<(&'static str, [u64; 3])> {
+fn hashes() -> Vec<(&'static str, [u64; 2])> {
     let tol = |rtol: f64, atol: f64| Tolerances { rtol, atol };
     let mut v = Vec::new();
     for (rtol, atol) in [(1e-10, 1e-12), (1e-5, 1e-8)] {
@@ -199,21 +198,20 @@ fn hashes() -> Vec<(&'static str, [u64; 3])> {
 fn explicit_rk_results_are_pinned_bit_for_bit() {
     let got = hashes();
     if std::env::var("PIN_PRINT").is_ok() {
-        for (n, [t, s, c]) in &got {
-            println!("{n}: trajectory {t:#018x}, saved {s:#018x}, combined {c:#018x}");
+        for (n, [t, s]) in &got {
+            println!("{n}: trajectory {t:#018x}, saved {s:#018x}");
         }
     }
-    assert_eq!(got.len(), PINNED.len());
-    for (i, (name, [t, s, c])) in got.iter().enumerate() {
-        let (wt, ws, wc) = (PINNED_TRAJECTORY[i], PINNED_SAVED[i], PINNED[i]);
+    assert_eq!(got.len(), PINNED_TRAJECTORY.len());
+    for (i, (name, [t, s])) in got.iter().enumerate() {
+        let (wt, ws) = (PINNED_TRAJECTORY[i], PINNED_SAVED[i]);
         assert_eq!(*t, wt, "{name}: trajectory {t:#018x} != pinned {wt:#018x}");
         assert_eq!(*s, ws, "{name}: saved states {s:#018x} != pinned {ws:#018x}");
-        assert_eq!(*c, wc, "{name}: combined {c:#018x} != pinned {wc:#018x}");
     }
 }
 
-/// The trajectory part (order of [`hashes`]): split from [`PINNED`] with
-/// the integrators unchanged.
+/// The trajectory part (order of [`hashes`]): split from the combined pins
+/// with the integrators unchanged.
 const PINNED_TRAJECTORY: [u64; 12] = [
     0x55b1e004dd520873,
     0xd5db8b0bde4db298,
@@ -231,32 +229,16 @@ const PINNED_TRAJECTORY: [u64; 12] = [
 
 /// The saved states and restore messages (order of [`hashes`]).
 const PINNED_SAVED: [u64; 12] = [
-    0x8999144a5b9e793a,
-    0xcd7c1bc5a1c47e84,
-    0x93e3a3f52232f223,
-    0xc762d828eb5d195d,
-    0xeffbfdcc16ba8b47,
-    0x6390d4b1dcf3052f,
-    0x0c2edae5eef73e19,
-    0x88929edca23e2170,
-    0x7a047e60acd0db3f,
-    0x14ffc68e1e357438,
-    0x47941569db9c6138,
-    0x205fceddc94144b4,
-];
-
-/// Recorded from the per-method implementations (order of [`hashes`]).
-const PINNED: [u64; 12] = [
-    0x927d465c4a33a9f6,
-    0x97e577bad0d99928,
-    0xa5b7f062ec160394,
-    0x6a29b50384074ecb,
-    0x686cdd5c70da1f6e,
-    0x66be9a7ec352a319,
-    0x67b3dc69179a9a22,
-    0xf06ff788315d50e1,
-    0xbad92e4e6519fdd3,
-    0x62be170f32937db0,
-    0x2b2905a9a4e45835,
-    0xa5f3b7145c3c803d,
+    0x4155dffc2576f928,
+    0xf10996b9e791232b,
+    0x2d511aea965ff54e,
+    0x0d1dcbd03ed43d1b,
+    0x6464099484fdccba,
+    0x26150a221947d103,
+    0x7515d0d124859428,
+    0xc5390975f8366800,
+    0xb10b153c76e0d373,
+    0xb548c2a0b552fbf5,
+    0xe432ba8c993e9eda,
+    0x523ad4f27a6d3e4d,
 ];

@@ -36,7 +36,7 @@ pub mod system;
 pub use controller::PiParams;
 pub use motor::{Coupling, MotorParams};
 pub use setpoint::Setpoint;
-pub use simulation::DriveSimulation;
+pub use simulation::{DriveSimulation, SavedDrive};
 pub use system::{DriveMethod, DriveOutputs, DriveParams, Initial, Inputs};
 
 use std::fmt;

@@ -1,17 +1,25 @@
 //! The drive, its state and an integrator, advanced to a time like the
 //! plate's [`Simulation`](crate::simulation::Simulation): the step size is
 //! kept between calls, inputs are held over a call (or given as a function
-//! of time), and the full state saves to and restores from a `Vec<f64>`.
+//! of time), and the full state saves to and restores from a
+//! [`SavedDrive`] (serde-derived).
 
 use super::system::{outputs, DriveMethod, DriveOutputs, DriveParams, DriveSystem, Initial, InputSource, Inputs, DIM};
 use super::ParameterError;
-use crate::integrators::{Dop853, IntegrationError, Integrator, Radau5, Stats, Tolerances};
+use crate::integrators::{
+    check_count, Dop853, IntegrationError, Integrator, Radau5, SavedIntegrator, Stats, Tolerances,
+};
+use serde::{Deserialize, Serialize};
 
-/// First entry of a saved drive state ("Motr" in ASCII).
-const SAVE_TAG: f64 = 1_299_150_962.0;
-/// `[tag, omega_ref, u_ff, tau_load, J_load, tau_load_state, evaluations]`,
-/// then the integrator's own saved state.
-const SAVE_HEADER: usize = 7;
+/// The saved state of a [`DriveSimulation`]: held inputs
+/// `[omega_ref, u_ff, tau_load, J_load, tau_load_state]`, the evaluation
+/// counter and the integrator's own saved state.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SavedDrive {
+    pub inputs: [f64; 5],
+    pub evaluations: u64,
+    pub integrator: SavedIntegrator,
+}
 
 /// A drive, its held inputs and its integrator.
 pub struct DriveSimulation {
@@ -129,44 +137,28 @@ impl DriveSimulation {
     /// The full state: held inputs, counters and the integrator's state
     /// (time, y, step size, history), enough to continue bit for bit after
     /// [`DriveSimulation::restore`] into a drive of the same parameters.
-    pub fn save(&self) -> Vec<f64> {
-        let inner = self.integ.save();
-        let mut v = Vec::with_capacity(SAVE_HEADER + inner.len());
+    pub fn save(&self) -> SavedDrive {
         let i = &self.inputs;
-        v.extend_from_slice(&[
-            SAVE_TAG,
-            i.omega_ref,
-            i.u_ff,
-            i.tau_load,
-            i.j_load,
-            i.tau_load_state,
-            self.evaluations as f64,
-        ]);
-        v.extend_from_slice(&inner);
-        v
+        SavedDrive {
+            inputs: [i.omega_ref, i.u_ff, i.tau_load, i.j_load, i.tau_load_state],
+            evaluations: self.evaluations,
+            integrator: self.integ.save(),
+        }
     }
 
-    /// Restore a state from [`DriveSimulation::save`]. Refuses a wrong tag
-    /// or length, invalid inputs, a bad counter and anything the integrator
-    /// refuses (non-finite time or state, bad step data), and then leaves
-    /// the drive as it was.
-    pub fn restore(&mut self, data: &[f64]) -> Result<(), String> {
-        if data.len() < SAVE_HEADER {
-            return Err(format!("saved drive state has length {}, expected more than {SAVE_HEADER}", data.len()));
-        }
-        if data[0] != SAVE_TAG {
-            return Err(format!("saved drive state has tag {}, expected {SAVE_TAG}", data[0]));
-        }
-        let inputs =
-            Inputs { omega_ref: data[1], u_ff: data[2], tau_load: data[3], j_load: data[4], tau_load_state: data[5] };
+    /// Restore a state from [`DriveSimulation::save`]. Refuses invalid
+    /// inputs, a counter over the limit and anything the integrator refuses
+    /// (another method or dimension, non-finite time or state, bad step
+    /// data), and then leaves the drive as it was.
+    pub fn restore(&mut self, saved: &SavedDrive) -> Result<(), String> {
+        let [omega_ref, u_ff, tau_load, j_load, tau_load_state] = saved.inputs;
+        let inputs = Inputs { omega_ref, u_ff, tau_load, j_load, tau_load_state };
         inputs.validate().map_err(|e| format!("saved drive state: input {e}"))?;
-        let n = data[6];
-        if !(n >= 0.0 && n.fract() == 0.0 && n < 1.8e19) {
-            return Err(format!("saved drive state has invalid evaluation counter {n}"));
-        }
-        self.integ.restore(&data[SAVE_HEADER..]).map_err(|e| format!("saved drive state: {e}"))?;
+        let n = check_count("drive evaluation counter", saved.evaluations)
+            .map_err(|e| format!("saved drive state: {e}"))?;
+        self.integ.restore(&saved.integrator).map_err(|e| format!("saved drive state: {e}"))?;
         self.inputs = inputs;
-        self.evaluations = n as u64;
+        self.evaluations = n;
         Ok(())
     }
 }

@@ -6,6 +6,26 @@
 pub mod motor;
 pub mod plate;
 
+/// Encode a model's FMU state (serde-derived, postcard). The FMI layer puts
+/// the bytes in its versioned, GUID-bound, checksummed envelope.
+pub(crate) fn encode_state<T: serde::Serialize>(state: &T) -> Vec<u8> {
+    postcard::to_stdvec(state).expect("an FMU state encodes")
+}
+
+/// Decode a model's FMU state of [`encode_state`]: every byte used, none
+/// read beyond `bytes` (postcard never preallocates more than the input can
+/// hold). The caller still checks the values.
+pub(crate) fn decode_state<'a, T: serde::Deserialize<'a>>(bytes: &'a [u8]) -> Result<T, String> {
+    let (state, rest) = postcard::take_from_bytes(bytes).map_err(|e| match e {
+        postcard::Error::DeserializeUnexpectedEnd => "FMU state is truncated".to_string(),
+        e => format!("FMU state does not decode: {e}"),
+    })?;
+    if !rest.is_empty() {
+        return Err(format!("FMU state has {} trailing bytes", rest.len()));
+    }
+    Ok(state)
+}
+
 /// A GUID in the 8-4-4-4-12 form from two FNV-1a hashes of `text`: any
 /// change of the text changes it.
 pub fn guid_of(text: &str) -> String {

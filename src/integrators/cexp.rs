@@ -58,7 +58,7 @@
 
 use super::dense::balance;
 use super::expm::Expm;
-use super::state::{grid_parts, StepState};
+use super::state::{check_count, grid_parts, SavedCachedExp, SavedIntegrator, StepState};
 use super::{IntegrationError, Integrator, Observations, OdeSystem, Tolerances};
 use nalgebra::{DMatrix, DVector};
 
@@ -680,62 +680,53 @@ impl Integrator for CachedExp {
     ) -> Result<(), IntegrationError> {
         self.run(sys, t_end, max_steps, obs)
     }
-    /// [t, step limit, y…, accepted, rejected, rhs, quiet, steps since the
-    /// last rebuild, ρ, cache h (0: none), K, c^r…]: the cache is rebuilt
-    /// from (h, c^r) after `restore`, bit-identically.
-    fn save(&self) -> Vec<f64> {
-        let mut v = self.state.save_plain();
-        v.push(self.quiet as f64);
-        v.push(self.since_rebuild as f64);
-        v.push(self.rho);
+    /// t, step limit, y, counters, the quiet and rebuild step counts, ρ and
+    /// the cache's (h, c^r) (h = 0: none): the cache is rebuilt from them
+    /// after `restore`, bit-identically.
+    fn save(&self) -> SavedIntegrator {
         let (h, c): (f64, &[f64]) = match &self.pending {
             Some((h, c)) => (*h, c),
             None if self.cache.valid => (self.cache.h, &self.cache.c_ref),
             None => (0.0, &[]),
         };
-        v.push(h);
-        v.push(c.len() as f64);
-        v.extend_from_slice(c);
-        v
+        SavedIntegrator::CachedExp(SavedCachedExp {
+            step: self.state.save_step(),
+            quiet: self.quiet,
+            since_rebuild: self.since_rebuild,
+            rho: self.rho,
+            cache_h: h,
+            coefficients: c.to_vec(),
+        })
     }
-    fn restore(&mut self, data: &[f64]) -> Result<(), String> {
-        let d = self.state.dim();
-        if data.len() < d + 10 {
-            return Err(format!("cached-exponential state has {} values, expected at least {}", data.len(), d + 10));
+    fn restore(&mut self, saved: &SavedIntegrator) -> Result<(), String> {
+        let SavedIntegrator::CachedExp(s) = saved else {
+            return Err(saved.wrong_method("CachedExp"));
+        };
+        s.step.check(self.state.dim())?;
+        let nc = s.coefficients.len();
+        if nc > 64 || !s.coefficients.iter().all(|v| v.is_finite()) {
+            return Err(format!("cached-exponential state: {nc} coefficients (at most 64, all finite)"));
         }
-        if data.iter().any(|v| !v.is_finite()) {
-            return Err("cached-exponential state holds non-finite values".into());
+        if s.quiet > 64 {
+            return Err(format!("cached-exponential state: bad step counter {}", s.quiet));
         }
-        let nc = data[d + 9];
-        if !(0.0..=64.0).contains(&nc) || nc.fract() != 0.0 || data.len() != d + 10 + nc as usize {
-            return Err(format!("cached-exponential state: bad coefficient count {nc} for {} values", data.len()));
+        let since = check_count("cached-exponential step count", s.since_rebuild)?;
+        if !(s.rho >= 0.0 && s.rho.is_finite()) {
+            return Err(format!("cached-exponential state: bad rate estimate {}", s.rho));
         }
-        let quiet = data[d + 5];
-        if !(0.0..=64.0).contains(&quiet) || quiet.fract() != 0.0 {
-            return Err(format!("cached-exponential state: bad step counter {quiet}"));
-        }
-        let since = data[d + 6];
-        if !(0.0..9.0e15).contains(&since) || since.fract() != 0.0 {
-            return Err(format!("cached-exponential state: bad step counter {since}"));
-        }
-        let rho = data[d + 7];
-        if !(rho >= 0.0) {
-            return Err(format!("cached-exponential state: bad rate estimate {rho}"));
-        }
-        let h = data[d + 8];
-        if !(h >= 0.0) || (h > 0.0) != (nc > 0.0) {
+        let h = s.cache_h;
+        if !(h >= 0.0 && h.is_finite()) || (h > 0.0) != (nc > 0) {
             return Err(format!("cached-exponential state: cache length {h} with {nc} coefficients"));
         }
-        let stats = self.state.plain_counters("cached-exponential", data)?;
         // everything checked: apply
-        self.state.restore_plain(data, data[1].max(0.0), stats);
+        self.state.restore_step(&s.step);
         self.cache.valid = false;
         self.c_t_time = f64::NAN;
-        self.quiet = quiet as u32;
-        self.since_rebuild = since as u64;
-        self.rho = rho;
+        self.quiet = s.quiet;
+        self.since_rebuild = since;
+        self.rho = s.rho;
         self.stopped_early = false;
-        self.pending = (h > 0.0).then(|| (h, data[d + 10..].to_vec()));
+        self.pending = (h > 0.0).then(|| (h, s.coefficients.clone()));
         Ok(())
     }
 }
@@ -935,20 +926,24 @@ mod tests {
             );
         }
         let mut z = CachedExp::new(4, tol(1e-7));
-        assert!(z.restore(&saved[..saved.len() - 1]).is_err());
         let mut bad = saved.clone();
-        bad[4 + 9] = 1e6;
+        bad.step_mut().y.pop();
         assert!(z.restore(&bad).is_err());
-        bad = saved.clone();
-        bad[3] = f64::NAN;
-        assert!(z.restore(&bad).is_err());
+        let SavedIntegrator::CachedExp(mut c) = saved.clone() else { panic!() };
+        c.coefficients = vec![1.0; 65];
+        assert!(z.restore(&SavedIntegrator::CachedExp(c)).is_err());
+        let SavedIntegrator::CachedExp(mut c) = saved.clone() else { panic!() };
+        c.quiet = 65;
+        assert!(z.restore(&SavedIntegrator::CachedExp(c)).is_err());
         // a counter beyond any real run (a corrupted state) is refused, not
         // saturated into u64::MAX (which overflowed the stats later)
         bad = saved.clone();
-        bad[2 + 4] = 1e219;
+        bad.step_mut().stats.rhs_evaluations = u64::MAX;
         let before = (z.t(), z.y().to_vec());
-        assert!(z.restore(&bad).is_err());
+        assert!(z.restore(&bad).unwrap_err().contains("exceeds the counter limit"));
         assert_eq!((z.t(), z.y().to_vec()), before, "a refused state changed the integrator");
+        // every float spoiled, every counter over the limit
+        assert!(crate::integrators::test_systems::assert_restore_refusals(&mut x) > 3 * (4 + 2 + 2));
     }
 
     /// A system without the linear-terms form is refused, state unchanged.

@@ -15,7 +15,7 @@
 
 use super::erk::{ExplicitRk, RkTableau, Row};
 use super::rk_common::Controller;
-use super::Tolerances;
+use super::{SavedErk, SavedIntegrator, Tolerances};
 use std::ops::Range;
 
 /// Number of stored stages: 12 of the step, the FSAL stage 13 = f(t+h, y1),
@@ -244,7 +244,16 @@ pub type Dop853 = ExplicitRk<Dp853>;
 pub struct Dp853;
 
 impl RkTableau for Dp853 {
-    const SAVE_TAG: f64 = 853.0;
+    fn wrap_saved(s: SavedErk) -> SavedIntegrator {
+        SavedIntegrator::Dop853(s)
+    }
+    fn unwrap_saved(s: &SavedIntegrator) -> Option<&SavedErk> {
+        match s {
+            SavedIntegrator::Dop853(s) => Some(s),
+            _ => None,
+        }
+    }
+    const NAME: &'static str = "DOP853";
     const ORDER: f64 = 8.0;
     const STAGES: usize = NSTAGE;
     const FSAL: usize = 12;
@@ -539,6 +548,7 @@ mod tests {
         let before = it.save();
         assert!(matches!(it.advance(&mut sys, 100.0, 10), Err(IntegrationError::TooManySteps { .. })));
         assert_eq!(it.save(), before);
+        assert!(assert_restore_refusals(&mut it) > 3 * 5);
         let mut bad = Blowup { t_bad: 0.75 };
         let mut it2 = Dop853::new(2, tol(1e-8));
         it2.reset(0.0, &[1.0, 0.0]);

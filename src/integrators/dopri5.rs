@@ -8,7 +8,7 @@
 
 use super::erk::{ExplicitRk, RkTableau, Row};
 use super::rk_common::{wrms_norm, Controller};
-use super::Tolerances;
+use super::{SavedErk, SavedIntegrator, Tolerances};
 use std::ops::Range;
 
 // ---- Butcher tableau (Dormand & Prince 1980, "RK5(4)7M") -------------------
@@ -89,7 +89,16 @@ const ROWS: [Row; 6] = [
 const NODES: [f64; 7] = [0.0, C2, C3, C4, C5, 1.0, 1.0];
 
 impl RkTableau for Dp5 {
-    const SAVE_TAG: f64 = 5.0;
+    fn wrap_saved(s: SavedErk) -> SavedIntegrator {
+        SavedIntegrator::Dopri5(s)
+    }
+    fn unwrap_saved(s: &SavedIntegrator) -> Option<&SavedErk> {
+        match s {
+            SavedIntegrator::Dopri5(s) => Some(s),
+            _ => None,
+        }
+    }
+    const NAME: &'static str = "DOPRI5";
     const ORDER: f64 = 5.0;
     const STAGES: usize = 7;
     const FSAL: usize = 6;
@@ -449,7 +458,17 @@ pub(crate) mod tests {
         let s = it.save();
         it.advance(&mut sys, 1.0, 10).unwrap();
         assert_eq!(it.save(), s);
-        assert!(it.restore(&s[..s.len() - 1]).is_err());
+        let mut bad = s.clone();
+        bad.step_mut().y.pop();
+        assert!(it.restore(&bad).is_err());
+    }
+
+    #[test]
+    fn refuses_spoiled_saved_states() {
+        let mut it = Dopri5::new(2, tol(1e-8));
+        it.reset(0.0, &[1.0, 0.0]);
+        it.advance(&mut Harmonic { omega: 1.0 }, 0.7, 10_000).unwrap();
+        assert!(assert_restore_refusals(&mut it) > 3 * 5);
     }
 
     #[test]

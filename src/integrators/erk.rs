@@ -19,11 +19,9 @@
 // `!(x > 0.0)` is used on purpose: it is also true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use super::rk_common::{
-    all_finite, eval, initial_step, on_grid, report_step, step_too_small, Controller, Observer, ERR_OLD_MIN,
-};
-use super::state::{saved_count, StepState};
-use super::{IntegrationError, Integrator, Observations, OdeSystem, Stats, Tolerances};
+use super::rk_common::{eval, initial_step, on_grid, report_step, step_too_small, Controller, Observer, ERR_OLD_MIN};
+use super::state::{SavedErk, SavedIntegrator, StepState};
+use super::{IntegrationError, Integrator, Observations, OdeSystem, Tolerances};
 use std::marker::PhantomData;
 use std::ops::Range;
 
@@ -33,16 +31,18 @@ pub(crate) type Row = &'static [(usize, f64)];
 
 /// The final step of a call may be stretched by this factor to land on t_end.
 const STRETCH: f64 = 1.01;
-/// Entries of the saved state before y (see `save`).
-const SAVE_HEADER: usize = 8;
 
 /// An embedded explicit Runge–Kutta pair with a continuous extension. Stage
 /// 0 is `f(t, y)`; stages `1..FSAL` are those of the step, stage `FSAL` is
 /// `f(t + h, y_1)` (first stage of the next step), stages in `DENSE` are the
 /// extra ones of the continuous extension.
 pub(crate) trait RkTableau: 'static {
-    /// First entry of a saved state.
-    const SAVE_TAG: f64;
+    /// The saved state of this method (its variant of [`SavedIntegrator`]).
+    fn wrap_saved(s: SavedErk) -> SavedIntegrator;
+    /// This method's part of a saved state, if it is of this method.
+    fn unwrap_saved(s: &SavedIntegrator) -> Option<&SavedErk>;
+    /// The method's name in messages.
+    const NAME: &'static str;
     /// Order used by the starting-step algorithm.
     const ORDER: f64;
     /// Number of stored stage vectors.
@@ -394,42 +394,18 @@ impl<M: RkTableau> Integrator for ExplicitRk<M> {
         self.dense_output(t, out)
     }
 
-    /// `[tag, dim, t, h, err_old, steps_accepted, steps_rejected,
-    /// rhs_evaluations, y_0 .. y_{dim-1}]`.
-    fn save(&self) -> Vec<f64> {
-        let st = &self.state;
-        let mut v = st.save_tagged(M::SAVE_TAG, SAVE_HEADER + st.dim());
-        v.extend_from_slice(&[
-            self.err_old,
-            st.stats.steps_accepted as f64,
-            st.stats.steps_rejected as f64,
-            st.stats.rhs_evaluations as f64,
-        ]);
-        debug_assert_eq!(v.len(), SAVE_HEADER);
-        v.extend_from_slice(&st.y);
-        v
+    fn save(&self) -> SavedIntegrator {
+        M::wrap_saved(SavedErk { step: self.state.save_step(), err_old: self.err_old })
     }
 
-    fn restore(&mut self, data: &[f64]) -> Result<(), String> {
-        self.state.check_tagged(M::SAVE_TAG, SAVE_HEADER + self.state.dim(), data)?;
-        let (t, h, err_old) = (data[2], data[3], data[4]);
-        if !t.is_finite() || !(h >= 0.0) || !h.is_finite() || !(err_old > 0.0) || !err_old.is_finite() {
-            return Err("saved integrator state has invalid t, h or error norm".to_string());
+    fn restore(&mut self, saved: &SavedIntegrator) -> Result<(), String> {
+        let s = M::unwrap_saved(saved).ok_or_else(|| saved.wrong_method(M::NAME))?;
+        s.step.check(self.state.dim())?;
+        if !(s.err_old > 0.0) || !s.err_old.is_finite() {
+            return Err(format!("saved integrator state has invalid error norm {}", s.err_old));
         }
-        let stats = Stats {
-            steps_accepted: saved_count(data[5])?,
-            steps_rejected: saved_count(data[6])?,
-            rhs_evaluations: saved_count(data[7])?,
-            ..Stats::default()
-        };
-        if !all_finite(&data[SAVE_HEADER..]) {
-            return Err("saved integrator state has non-finite y".to_string());
-        }
-        self.state.t = t;
-        self.state.h = h;
-        self.err_old = err_old;
-        self.state.stats = stats;
-        self.state.y.copy_from_slice(&data[SAVE_HEADER..]);
+        self.state.restore_step(&s.step);
+        self.err_old = s.err_old;
         self.dense_valid = false;
         Ok(())
     }

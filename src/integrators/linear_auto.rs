@@ -32,7 +32,7 @@
 
 use super::cexp::CachedExp;
 use super::dop853::Dop853;
-use super::state::grid_parts;
+use super::state::{check_count, grid_parts, SavedIntegrator, SavedLinearAuto};
 use super::{IntegrationError, Integrator, Observations, Observer, OdeSystem, Stats, StepState, Tolerances};
 
 pub struct LinearAuto {
@@ -124,7 +124,7 @@ impl LinearAuto {
     }
 
     fn add_stats(base: &mut Stats, s: Stats) {
-        // counters of restored states are bounded (< 9e15) by the restores
+        // counters of restored states are bounded (≤ MAX_SAVED_COUNT = 2^53) by the restores
         base.steps_accepted = base.steps_accepted.saturating_add(s.steps_accepted);
         base.steps_rejected = base.steps_rejected.saturating_add(s.steps_rejected);
         base.rhs_evaluations = base.rhs_evaluations.saturating_add(s.rhs_evaluations);
@@ -333,88 +333,73 @@ impl Integrator for LinearAuto {
     fn interpolate(&self, t: f64, out: &mut [f64]) -> bool {
         self.on_dop && self.dop.interpolate(t, out)
     }
-    /// [on_dop, since_t, since_steps, since_rebuilds, retry_after (−1: ∞),
-    /// retry_span, switches, base stats ×5, cexp rebuilds, K, rate_fail ×K,
-    /// n, active's state…]
-    fn save(&self) -> Vec<f64> {
-        let b = self.base;
-        let mut v = vec![
-            self.on_dop as u8 as f64,
-            self.since_t,
-            self.since_steps as f64,
-            self.since_rebuilds as f64,
-            if self.retry_after.is_finite() { self.retry_after } else { -1.0 },
-            self.retry_span,
-            self.switches as f64,
-            b.steps_accepted as f64,
-            b.steps_rejected as f64,
-            b.rhs_evaluations as f64,
-            b.jacobian_evaluations as f64,
-            b.lu_decompositions as f64,
-            self.cexp.rebuilds as f64,
-            self.rate_fail.len() as f64,
-        ];
-        v.extend_from_slice(&self.rate_fail);
-        let inner = if self.on_dop { self.dop.save() } else { self.cexp.save() };
-        v.push(inner.len() as f64);
-        v.extend(inner);
-        v
+    /// The switching state, the counters of the stretches before the
+    /// active one and the active integrator's state (DOP853 or the cached
+    /// exponential: the variant of `inner`).
+    fn save(&self) -> SavedIntegrator {
+        SavedIntegrator::LinearAuto(SavedLinearAuto {
+            since_t: self.since_t,
+            since_steps: self.since_steps,
+            since_rebuilds: self.since_rebuilds,
+            retry_after: self.retry_after.is_finite().then_some(self.retry_after),
+            retry_span: self.retry_span,
+            switches: self.switches,
+            base: self.base,
+            cexp_rebuilds: self.cexp.rebuilds,
+            rate_fail: self.rate_fail.clone(),
+            inner: Box::new(if self.on_dop { self.dop.save() } else { self.cexp.save() }),
+        })
     }
-    fn restore(&mut self, d: &[f64]) -> Result<(), String> {
-        const H0: usize = 14;
-        if d.len() < H0 || d.iter().any(|x| !x.is_finite()) {
-            return Err(format!("auto-integrator state: {} values (at least {H0}, all finite)", d.len()));
-        }
-        let count = |x: f64, what: &str| -> Result<u64, String> {
-            if x >= 0.0 && x.fract() == 0.0 && x < 9.0e15 {
-                Ok(x as u64)
-            } else {
-                Err(format!("auto-integrator state: bad {what} {x}"))
-            }
+    fn restore(&mut self, saved: &SavedIntegrator) -> Result<(), String> {
+        let SavedIntegrator::LinearAuto(s) = saved else {
+            return Err(saved.wrong_method("LinearAuto"));
         };
-        let on_dop = match d[0] {
-            0.0 => false,
-            1.0 => true,
-            x => return Err(format!("auto-integrator state: bad mode {x}")),
+        let on_dop = match *s.inner {
+            SavedIntegrator::Dop853(_) => true,
+            SavedIntegrator::CachedExp(_) => false,
+            ref other => return Err(format!("auto-integrator state: the active integrator is {}", other.method())),
         };
-        let nk = count(d[13], "coefficient count")? as usize;
-        if nk > 64 || d.len() < H0 + nk + 1 {
-            return Err(format!("auto-integrator state: {} values for {nk} coefficients", d.len()));
+        let finite = |x: f64| x.is_finite();
+        if !finite(s.since_t)
+            || !s.retry_after.is_none_or(finite)
+            || !finite(s.retry_span)
+            || s.rate_fail.len() > 64
+            || !s.rate_fail.iter().all(|x| x.is_finite())
+        {
+            return Err(format!(
+                "auto-integrator state: non-finite times or rates, or {} rates (at most 64)",
+                s.rate_fail.len()
+            ));
         }
-        let rate_fail = &d[H0..H0 + nk];
-        let hdr = H0 + nk + 1;
-        let inner_len = count(d[hdr - 1], "length")? as usize;
-        if d.len() != hdr + inner_len {
-            return Err(format!("auto-integrator state: {} values, expected {}", d.len(), hdr + inner_len));
-        }
-        let inner = &d[hdr..];
         // all own fields checked before anything changes
-        let since_steps = count(d[2], "step count")?;
-        let since_rebuilds = count(d[3], "rebuild count")?;
-        let switches = count(d[6], "switch count")?;
-        let base = Stats {
-            steps_accepted: count(d[7], "step count")?,
-            steps_rejected: count(d[8], "step count")?,
-            rhs_evaluations: count(d[9], "rhs count")?,
-            jacobian_evaluations: count(d[10], "Jacobian count")?,
-            lu_decompositions: count(d[11], "LU count")?,
-        };
-        let rebuilds = count(d[12], "rebuild count")?;
+        for (what, n) in [
+            ("auto-integrator step count", s.since_steps),
+            ("auto-integrator rebuild count", s.since_rebuilds),
+            ("auto-integrator switch count", s.switches),
+            ("auto-integrator accepted-step counter", s.base.steps_accepted),
+            ("auto-integrator rejected-step counter", s.base.steps_rejected),
+            ("auto-integrator rhs-evaluation counter", s.base.rhs_evaluations),
+            ("auto-integrator Jacobian-evaluation counter", s.base.jacobian_evaluations),
+            ("auto-integrator LU-decomposition counter", s.base.lu_decompositions),
+            ("cached-exponential rebuild count", s.cexp_rebuilds),
+        ] {
+            check_count(what, n)?;
+        }
         if on_dop {
-            self.dop.restore(inner)?;
+            self.dop.restore(&s.inner)?;
         } else {
-            self.cexp.restore(inner)?;
+            self.cexp.restore(&s.inner)?;
         }
         self.on_dop = on_dop;
-        self.since_t = d[1];
-        self.since_steps = since_steps;
-        self.since_rebuilds = since_rebuilds;
-        self.retry_after = if d[4] < 0.0 { f64::INFINITY } else { d[4] };
-        self.retry_span = d[5].max(0.0);
-        self.switches = switches;
-        self.base = base;
-        self.cexp.rebuilds = rebuilds;
-        self.rate_fail = rate_fail.to_vec();
+        self.since_t = s.since_t;
+        self.since_steps = s.since_steps;
+        self.since_rebuilds = s.since_rebuilds;
+        self.retry_after = s.retry_after.unwrap_or(f64::INFINITY);
+        self.retry_span = s.retry_span.max(0.0);
+        self.switches = s.switches;
+        self.base = s.base;
+        self.cexp.rebuilds = s.cexp_rebuilds;
+        self.rate_fail.clone_from(&s.rate_fail);
         Ok(())
     }
 }
@@ -545,10 +530,14 @@ mod tests {
                 assert_eq!(bits(&a), bits(&b), "Ω {omega}, call {k}");
             }
             assert_eq!(a.stats(), b.stats());
+            // the active integrator neither DOP853 nor the cached exponential
+            let SavedIntegrator::LinearAuto(mut s) = saved.clone() else { panic!() };
+            s.inner = Box::new(SavedIntegrator::Magnus4(saved.step().clone()));
+            assert!(LinearAuto::new(4, TOL).restore(&SavedIntegrator::LinearAuto(s)).is_err());
             let mut bad = saved.clone();
-            bad[0] = 2.0;
+            bad.step_mut().y.pop();
             assert!(LinearAuto::new(4, TOL).restore(&bad).is_err());
-            assert!(LinearAuto::new(4, TOL).restore(&saved[..saved.len() - 1]).is_err());
+            assert!(crate::integrators::test_systems::assert_restore_refusals(&mut b) > 3 * 4);
         }
         assert_eq!(modes, ["cexp", "dop853"], "the states were not taken in both modes");
     }

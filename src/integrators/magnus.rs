@@ -15,7 +15,7 @@
 
 use super::dense::{balance, gemm};
 use super::expm::Expm;
-use super::state::{grid_parts, StepState};
+use super::state::{grid_parts, SavedIntegrator, StepState};
 use super::{IntegrationError, Integrator, Observations, OdeSystem, Tolerances};
 use nalgebra::{DMatrix, DVector};
 
@@ -317,20 +317,16 @@ impl Integrator for Magnus4 {
     ) -> Result<(), IntegrationError> {
         self.run(sys, t_end, max_steps, obs)
     }
-    /// `[t, h, y…, steps_accepted, steps_rejected, rhs_evaluations]`.
-    fn save(&self) -> Vec<f64> {
-        self.state.save_plain()
+    /// t, h, y and the counters (the cache is rebuilt after `restore`).
+    fn save(&self) -> SavedIntegrator {
+        SavedIntegrator::Magnus4(self.state.save_step())
     }
-    fn restore(&mut self, data: &[f64]) -> Result<(), String> {
-        let d = self.state.dim();
-        if data.len() != d + 5 {
-            return Err(format!("Magnus state has {} values, expected {}", data.len(), d + 5));
-        }
-        if data.iter().any(|v| !v.is_finite()) {
-            return Err("Magnus state holds non-finite values".into());
-        }
-        let stats = self.state.plain_counters("Magnus", data)?;
-        self.state.restore_plain(data, data[1], stats);
+    fn restore(&mut self, saved: &SavedIntegrator) -> Result<(), String> {
+        let SavedIntegrator::Magnus4(s) = saved else {
+            return Err(saved.wrong_method("Magnus4"));
+        };
+        s.check(self.state.dim())?;
+        self.state.restore_step(s);
         self.cache_valid = false;
         Ok(())
     }
@@ -422,5 +418,6 @@ mod tests {
         let e = m.advance(&mut sys, 100.0, 2).unwrap_err();
         assert!(matches!(e, IntegrationError::TooManySteps { .. }));
         assert_eq!(m.save(), before);
+        assert!(crate::integrators::test_systems::assert_restore_refusals(&mut m) > 3 * 4);
     }
 }

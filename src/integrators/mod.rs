@@ -29,7 +29,10 @@ pub use erk::ExplicitRk;
 pub use linear_auto::LinearAuto;
 pub use magnus::Magnus4;
 pub use radau5::Radau5;
-pub use state::StepState;
+pub use state::{
+    check_count, SavedCachedExp, SavedErk, SavedIntegrator, SavedLinearAuto, SavedRadau5, SavedStepState, StepState,
+    MAX_SAVED_COUNT,
+};
 
 /// A callback receiving `(t, y)` at observation points.
 pub type Observer<'a> = dyn FnMut(f64, &[f64]) + 'a;
@@ -122,7 +125,7 @@ pub struct Tolerances {
 }
 
 /// Counters since the last `reset`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Stats {
     pub steps_accepted: u64,
     pub steps_rejected: u64,
@@ -239,8 +242,13 @@ pub trait Integrator {
     fn interpolate(&self, _t: f64, _out: &mut [f64]) -> bool {
         false
     }
-    /// Serialisable internal state (time, y, step size proposal, counters):
-    /// enough to continue bit-for-bit after `restore`.
-    fn save(&self) -> Vec<f64>;
-    fn restore(&mut self, data: &[f64]) -> Result<(), String>;
+    /// Serialisable internal state (time, y, step size proposal, counters,
+    /// the method's history): enough to continue bit-for-bit after
+    /// `restore`.
+    fn save(&self) -> SavedIntegrator;
+    /// Restore a state of [`Integrator::save`] of the same method and
+    /// dimension. Every value is checked first (finite where required,
+    /// counters within [`MAX_SAVED_COUNT`], lengths matching the
+    /// dimension); a refused state leaves the integrator as it was.
+    fn restore(&mut self, saved: &SavedIntegrator) -> Result<(), String>;
 }

@@ -72,8 +72,8 @@ use nalgebra::{Complex, DMatrix, Matrix3, Vector3};
 
 use super::dense_lu::DenseLu;
 use super::rk_common::{all_finite, eval, initial_step, on_grid, report_step, step_too_small, Observer};
-use super::state::{saved_count, StepState};
-use super::{IntegrationError, Integrator, Observations, OdeSystem, Stats, Tolerances};
+use super::state::{SavedIntegrator, SavedRadau5, StepState};
+use super::{IntegrationError, Integrator, Observations, OdeSystem, Tolerances};
 
 /// Maximum number of Newton iterations per step (RADAU5's NIT).
 const NIT: usize = 7;
@@ -97,12 +97,6 @@ const UROUND: f64 = f64::EPSILON;
 /// `|h − h_lu| ≤ LU_REUSE_RTOL·h_lu` (the Newton iteration then converges
 /// at a rate of that order; the error filter changes by as little).
 const LU_REUSE_RTOL: f64 = 1e-9;
-const SAVE_TAG: f64 = 5005.0;
-/// `[tag, dim, t, h, faccon, h_acc, err_acc, h_old, h_lu, need_jac,
-///   steps_accepted, steps_rejected, rhs_evaluations, jacobian_evaluations,
-///   lu_decompositions]`, then y (dim), the collocation polynomial (3·dim)
-///   and the Jacobian (dim², column-major).
-const SAVE_HEADER: usize = 15;
 
 /// Constants of the 3-stage Radau IIA method, computed from their
 /// definitions (see [`Coeffs::compute`]).
@@ -834,75 +828,53 @@ impl Integrator for Radau5 {
         self.dense_output(t, out)
     }
 
-    fn save(&self) -> Vec<f64> {
-        let n = self.state.dim();
-        let (hs, st) = (&self.hist, &self.state.stats);
-        let mut v = self.state.save_tagged(SAVE_TAG, SAVE_HEADER + 4 * n + n * n);
-        v.extend_from_slice(&[
-            hs.faccon,
-            hs.h_acc,
-            hs.err_acc,
-            hs.h_old,
-            hs.h_lu,
-            if hs.need_jac { 1.0 } else { 0.0 },
-            st.steps_accepted as f64,
-            st.steps_rejected as f64,
-            st.rhs_evaluations as f64,
-            st.jacobian_evaluations as f64,
-            st.lu_decompositions as f64,
-        ]);
-        debug_assert_eq!(v.len(), SAVE_HEADER);
-        v.extend_from_slice(&self.state.y);
-        for c in &self.cont {
-            v.extend_from_slice(c);
-        }
-        v.extend_from_slice(self.jac.as_slice());
-        v
+    fn save(&self) -> SavedIntegrator {
+        let hs = &self.hist;
+        SavedIntegrator::Radau5(SavedRadau5 {
+            step: self.state.save_step(),
+            faccon: hs.faccon,
+            h_acc: hs.h_acc,
+            err_acc: hs.err_acc,
+            h_old: hs.h_old,
+            h_lu: hs.h_lu,
+            need_jac: hs.need_jac,
+            cont: self.cont.clone(),
+            jac: self.jac.as_slice().to_vec(),
+        })
     }
 
-    fn restore(&mut self, data: &[f64]) -> Result<(), String> {
+    fn restore(&mut self, saved: &SavedIntegrator) -> Result<(), String> {
+        let SavedIntegrator::Radau5(s) = saved else {
+            return Err(saved.wrong_method("Radau5"));
+        };
         let n = self.state.dim();
-        self.state.check_tagged(SAVE_TAG, SAVE_HEADER + 4 * n + n * n, data)?;
-        if !all_finite(data) {
+        s.step.check(n)?;
+        if s.cont.iter().any(|c| c.len() != n) || s.jac.len() != n * n {
+            return Err(format!(
+                "saved integrator state has a collocation polynomial or Jacobian not of dimension {n}"
+            ));
+        }
+        if !s.cont.iter().flatten().chain(&s.jac).all(|v| v.is_finite()) {
             return Err("saved integrator state has non-finite entries".to_string());
         }
-        let nonneg = |x: f64| x >= 0.0;
-        if !nonneg(data[3])
-            || !(data[4] > 0.0)
-            || !nonneg(data[5])
-            || !(data[6] > 0.0)
-            || !nonneg(data[7])
-            || !nonneg(data[8])
-            || !(data[9] == 0.0 || data[9] == 1.0)
-        {
+        let pos = |x: f64| x > 0.0 && x.is_finite();
+        let nonneg = |x: f64| x >= 0.0 && x.is_finite();
+        if !pos(s.faccon) || !nonneg(s.h_acc) || !pos(s.err_acc) || !nonneg(s.h_old) || !nonneg(s.h_lu) {
             return Err("saved integrator state has invalid step or history data".to_string());
         }
-        let stats = Stats {
-            steps_accepted: saved_count(data[10])?,
-            steps_rejected: saved_count(data[11])?,
-            rhs_evaluations: saved_count(data[12])?,
-            jacobian_evaluations: saved_count(data[13])?,
-            lu_decompositions: saved_count(data[14])?,
-        };
-        self.state.t = data[2];
-        self.state.h = data[3];
+        self.state.restore_step(&s.step);
         self.hist = History {
-            faccon: data[4],
-            h_acc: data[5],
-            err_acc: data[6],
-            h_old: data[7],
-            h_lu: data[8],
-            need_jac: data[9] == 1.0,
+            faccon: s.faccon,
+            h_acc: s.h_acc,
+            err_acc: s.err_acc,
+            h_old: s.h_old,
+            h_lu: s.h_lu,
+            need_jac: s.need_jac,
         };
-        self.state.stats = stats;
-        let mut off = SAVE_HEADER;
-        self.state.y.copy_from_slice(&data[off..off + n]);
-        off += n;
-        for c in &mut self.cont {
-            c.copy_from_slice(&data[off..off + n]);
-            off += n;
+        for (c, saved) in self.cont.iter_mut().zip(&s.cont) {
+            c.copy_from_slice(saved);
         }
-        self.jac.as_mut_slice().copy_from_slice(&data[off..]);
+        self.jac.as_mut_slice().copy_from_slice(&s.jac);
         self.lu_stale = true;
         self.dense_valid = false;
         Ok(())
@@ -915,7 +887,7 @@ mod tests {
     use super::*;
     use crate::integrators::butcher::{max_residual, row_sum_residual, stage_weights, trees_up_to};
     use crate::integrators::test_systems::*;
-    use crate::integrators::Dop853;
+    use crate::integrators::{Dop853, SavedErk, Stats};
 
     fn tol(rtol: f64) -> Tolerances {
         Tolerances { rtol, atol: rtol }
@@ -1436,13 +1408,23 @@ mod tests {
         let s = it.save();
         it.advance(&mut sys, 1.0, 10).unwrap();
         assert_eq!(it.save(), s);
-        assert!(it.restore(&s[..s.len() - 1]).is_err());
         let mut bad = s.clone();
-        bad[0] = 5.0;
-        assert!(it.restore(&bad).is_err());
-        let mut bad = s.clone();
-        bad[9] = 0.5;
-        assert!(it.restore(&bad).is_err());
+        bad.step_mut().y.pop();
+        assert!(it.restore(&bad).unwrap_err().contains("dimension 1, expected 2"));
+        let bad = SavedIntegrator::Dop853(SavedErk { step: s.step().clone(), err_old: 1.0 });
+        assert!(it.restore(&bad).unwrap_err().contains("of method DOP853, this integrator is Radau5"));
+        let SavedIntegrator::Radau5(mut bad) = s.clone() else { panic!() };
+        bad.jac.pop();
+        assert!(it.restore(&SavedIntegrator::Radau5(bad)).is_err());
+        assert_eq!(it.save(), s);
+    }
+
+    #[test]
+    fn refuses_spoiled_saved_states() {
+        let mut it = Radau5::new(2, tol(1e-7));
+        it.reset(0.0, &[2.0, 0.0]);
+        it.advance(&mut VanDerPol { eps: 1e-3 }, 0.3, 100_000).unwrap();
+        assert!(assert_restore_refusals(&mut it) > 3 * (5 + 3 * 2 + 2 * 2 + 5));
     }
 
     #[test]

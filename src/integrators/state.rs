@@ -1,7 +1,8 @@
 //! The state every integrator carries, whatever its method: time, solution,
 //! step proposal, tolerances, counters, and the copy of them a failed call
-//! rolls back to ([`StepState`]); and the parts of the saved-state vectors
-//! that several methods lay out alike.
+//! rolls back to ([`StepState`]); and the saved states of every method
+//! ([`SavedIntegrator`], serde-derived), with the one counter limit
+//! [`MAX_SAVED_COUNT`].
 //!
 //! The [`super::Integrator`] trait reaches it through `state()` /
 //! `state_mut()`, which gives every integrator the same `t`, `y`,
@@ -11,6 +12,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use super::{IntegrationError, Observations, Observer, OdeSystem, Stats, Tolerances};
+use serde::{Deserialize, Serialize};
 
 /// Time, solution, step proposal, tolerances and counters of an integrator,
 /// with a rollback copy of them (taken at the start of a call, put back
@@ -102,77 +104,250 @@ impl StepState {
         Ok(t_end != self.t)
     }
 
-    /// The first entries of a tagged saved state (the Runge–Kutta
-    /// integrators), `[tag, dim, t, h]`, in a vector with room for `len`.
-    pub(crate) fn save_tagged(&self, tag: f64, len: usize) -> Vec<f64> {
-        let mut v = Vec::with_capacity(len);
-        v.extend_from_slice(&[tag, self.dim() as f64, self.t, self.h]);
-        v
+    /// The common part of a saved state: t, h, y and the counters.
+    pub(crate) fn save_step(&self) -> SavedStepState {
+        SavedStepState { t: self.t, h: self.h, y: self.y.clone(), stats: self.stats }
     }
 
-    /// Checks of a tagged saved state, in this order: its length is `len`,
-    /// its tag `tag`, its dimension this one.
-    pub(crate) fn check_tagged(&self, tag: f64, len: usize, data: &[f64]) -> Result<(), String> {
-        let dim = self.dim();
-        if data.len() != len {
-            return Err(format!("saved integrator state has length {}, expected {len}", data.len()));
-        }
-        if data[0] != tag {
-            return Err(format!("saved integrator state has tag {}, expected {tag}", data[0]));
-        }
-        if data[1] != dim as f64 {
-            return Err(format!("saved integrator state has dimension {}, expected {dim}", data[1]));
-        }
-        Ok(())
-    }
-
-    /// The first entries of an untagged saved state (the exponential
-    /// integrators), `[t, h, y…, steps_accepted, steps_rejected,
-    /// rhs_evaluations]`.
-    pub(crate) fn save_plain(&self) -> Vec<f64> {
-        let mut v = vec![self.t, self.h];
-        v.extend_from_slice(&self.y);
-        v.push(self.stats.steps_accepted as f64);
-        v.push(self.stats.steps_rejected as f64);
-        v.push(self.stats.rhs_evaluations as f64);
-        v
-    }
-
-    /// The counters of an untagged saved state `data` (laid out by
-    /// [`StepState::save_plain`], at least that long); `what` names the
-    /// state in the message.
-    pub(crate) fn plain_counters(&self, what: &str, data: &[f64]) -> Result<Stats, String> {
-        let s = &data[2 + self.dim()..];
-        let count = |x: f64| (0.0..9.0e15).contains(&x) && x.fract() == 0.0;
-        if !(count(s[0]) && count(s[1]) && count(s[2])) {
-            return Err(format!("{what} state: bad step counters {:?}", &s[..3]));
-        }
-        Ok(Stats {
-            steps_accepted: s[0] as u64,
-            steps_rejected: s[1] as u64,
-            rhs_evaluations: s[2] as u64,
-            ..Stats::default()
-        })
-    }
-
-    /// Take t, y and the counters `stats` (from
-    /// [`StepState::plain_counters`]) of a checked untagged saved state,
-    /// and the step proposal `h`.
-    pub(crate) fn restore_plain(&mut self, data: &[f64], h: f64, stats: Stats) {
-        let d = self.dim();
-        self.t = data[0];
-        self.h = h;
-        self.y.copy_from_slice(&data[2..2 + d]);
-        self.stats = stats;
+    /// Take t, h, y and the counters of a saved state that
+    /// [`SavedStepState::check`] accepted for this dimension.
+    pub(crate) fn restore_step(&mut self, s: &SavedStepState) {
+        self.t = s.t;
+        self.h = s.h;
+        self.y.copy_from_slice(&s.y);
+        self.stats = s.stats;
     }
 }
 
-/// A counter of a tagged saved state: a non-negative integer below 1.8e19.
-pub(crate) fn saved_count(x: f64) -> Result<u64, String> {
-    if x >= 0.0 && x.fract() == 0.0 && x < 1.8e19 {
-        Ok(x as u64)
+/// The one limit of every counter in a saved state (integrator counters,
+/// step and rebuild counts, the drive's evaluation count): 2^53. Every
+/// integer up to it is exact as an f64, and sums of a few such counters
+/// cannot overflow a u64.
+pub const MAX_SAVED_COUNT: u64 = 1 << 53;
+
+/// A counter of a saved state, checked against [`MAX_SAVED_COUNT`]; `what`
+/// names it in the message.
+pub fn check_count(what: &str, n: u64) -> Result<u64, String> {
+    if n <= MAX_SAVED_COUNT {
+        Ok(n)
     } else {
-        Err(format!("saved integrator state has invalid counter {x}"))
+        Err(format!("saved {what} {n} exceeds the counter limit {MAX_SAVED_COUNT}"))
+    }
+}
+
+/// What every saved integrator state holds: time, step proposal, solution
+/// and counters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SavedStepState {
+    pub t: f64,
+    /// The step proposal (0: none).
+    pub h: f64,
+    pub y: Vec<f64>,
+    pub stats: Stats,
+}
+
+impl SavedStepState {
+    /// Checks for an integrator of dimension `dim`: y of that length and
+    /// finite, t finite, h finite and not negative, every counter within
+    /// [`MAX_SAVED_COUNT`].
+    pub fn check(&self, dim: usize) -> Result<(), String> {
+        if self.y.len() != dim {
+            return Err(format!("saved integrator state has dimension {}, expected {dim}", self.y.len()));
+        }
+        if !self.t.is_finite() {
+            return Err(format!("saved integrator state has non-finite t = {}", self.t));
+        }
+        if !(self.h >= 0.0 && self.h.is_finite()) {
+            return Err(format!("saved integrator state has invalid step proposal h = {}", self.h));
+        }
+        if !self.y.iter().all(|v| v.is_finite()) {
+            return Err("saved integrator state has non-finite y".to_string());
+        }
+        let s = &self.stats;
+        for (what, n) in [
+            ("accepted-step counter", s.steps_accepted),
+            ("rejected-step counter", s.steps_rejected),
+            ("rhs-evaluation counter", s.rhs_evaluations),
+            ("Jacobian-evaluation counter", s.jacobian_evaluations),
+            ("LU-decomposition counter", s.lu_decompositions),
+        ] {
+            check_count(what, n)?;
+        }
+        Ok(())
+    }
+}
+
+/// The saved state of an explicit Runge–Kutta integrator ([`super::Dopri5`],
+/// [`super::Dop853`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SavedErk {
+    pub step: SavedStepState,
+    /// Error norm of the last accepted step (PI controller memory), > 0.
+    pub err_old: f64,
+}
+
+/// The saved state of [`super::Radau5`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SavedRadau5 {
+    pub step: SavedStepState,
+    /// Newton convergence-rate memory, > 0.
+    pub faccon: f64,
+    /// Step size (≥ 0) and error (> 0) of the last accepted step.
+    pub h_acc: f64,
+    pub err_acc: f64,
+    /// Size of the last accepted step (≥ 0; 0: none).
+    pub h_old: f64,
+    /// Step size of the factorisation (≥ 0; 0: none).
+    pub h_lu: f64,
+    pub need_jac: bool,
+    /// Collocation polynomial of the last accepted step (3 × dim).
+    pub cont: [Vec<f64>; 3],
+    /// The Jacobian (dim², column-major).
+    pub jac: Vec<f64>,
+}
+
+/// The saved state of [`super::CachedExp`]: the cache is rebuilt from
+/// (`cache_h`, `coefficients`) after restore, bit-identically.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SavedCachedExp {
+    pub step: SavedStepState,
+    /// Quiet steps in a row (≤ 64).
+    pub quiet: u32,
+    /// Steps since the last rebuild of the cache.
+    pub since_rebuild: u64,
+    /// Rate estimate, ≥ 0.
+    pub rho: f64,
+    /// Length of the cached step (0: no cache, then no coefficients).
+    pub cache_h: f64,
+    /// The linear coefficients the cache was built for (at most 64).
+    pub coefficients: Vec<f64>,
+}
+
+/// The saved state of [`super::LinearAuto`]; which integrator is active is
+/// the variant of `inner` (DOP853 or the cached exponential).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SavedLinearAuto {
+    pub since_t: f64,
+    pub since_steps: u64,
+    pub since_rebuilds: u64,
+    /// `None`: never retry the cached exponential.
+    pub retry_after: Option<f64>,
+    pub retry_span: f64,
+    pub switches: u64,
+    /// Counters of the stretches before the active one.
+    pub base: Stats,
+    pub cexp_rebuilds: u64,
+    /// Rates of the coefficients at the last failure (at most 64).
+    pub rate_fail: Vec<f64>,
+    pub inner: Box<SavedIntegrator>,
+}
+
+/// The saved state of any integrator ([`super::Integrator::save`]): what
+/// it needs to continue bit for bit after [`super::Integrator::restore`],
+/// one variant per method, so a state of one method is refused by another.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum SavedIntegrator {
+    Dopri5(SavedErk),
+    Dop853(SavedErk),
+    Radau5(SavedRadau5),
+    Magnus4(SavedStepState),
+    CachedExp(SavedCachedExp),
+    LinearAuto(SavedLinearAuto),
+}
+
+impl SavedIntegrator {
+    /// The method's name, for messages.
+    pub fn method(&self) -> &'static str {
+        match self {
+            SavedIntegrator::Dopri5(_) => "DOPRI5",
+            SavedIntegrator::Dop853(_) => "DOP853",
+            SavedIntegrator::Radau5(_) => "Radau5",
+            SavedIntegrator::Magnus4(_) => "Magnus4",
+            SavedIntegrator::CachedExp(_) => "CachedExp",
+            SavedIntegrator::LinearAuto(_) => "LinearAuto",
+        }
+    }
+
+    /// The refusal of this state by an integrator of method `expected`.
+    pub(crate) fn wrong_method(&self, expected: &str) -> String {
+        format!("saved integrator state is of method {}, this integrator is {expected}", self.method())
+    }
+
+    /// The common part (of the active integrator for [`SavedLinearAuto`]).
+    pub fn step(&self) -> &SavedStepState {
+        match self {
+            SavedIntegrator::Dopri5(s) | SavedIntegrator::Dop853(s) => &s.step,
+            SavedIntegrator::Radau5(s) => &s.step,
+            SavedIntegrator::Magnus4(s) => s,
+            SavedIntegrator::CachedExp(s) => &s.step,
+            SavedIntegrator::LinearAuto(s) => s.inner.step(),
+        }
+    }
+
+    /// Every float of the state, mutable (each must be finite: tests spoil
+    /// them one at a time).
+    pub fn floats_mut(&mut self) -> Vec<&mut f64> {
+        fn step(s: &mut SavedStepState) -> impl Iterator<Item = &mut f64> {
+            [&mut s.t, &mut s.h].into_iter().chain(s.y.iter_mut())
+        }
+        match self {
+            SavedIntegrator::Dopri5(s) | SavedIntegrator::Dop853(s) => {
+                step(&mut s.step).chain([&mut s.err_old]).collect()
+            }
+            SavedIntegrator::Radau5(s) => step(&mut s.step)
+                .chain([&mut s.faccon, &mut s.h_acc, &mut s.err_acc, &mut s.h_old, &mut s.h_lu])
+                .chain(s.cont.iter_mut().flatten())
+                .chain(s.jac.iter_mut())
+                .collect(),
+            SavedIntegrator::Magnus4(s) => step(s).collect(),
+            SavedIntegrator::CachedExp(s) => {
+                step(&mut s.step).chain([&mut s.rho, &mut s.cache_h]).chain(s.coefficients.iter_mut()).collect()
+            }
+            SavedIntegrator::LinearAuto(s) => [&mut s.since_t, &mut s.retry_span]
+                .into_iter()
+                .chain(s.retry_after.as_mut())
+                .chain(s.rate_fail.iter_mut())
+                .chain(s.inner.floats_mut())
+                .collect(),
+        }
+    }
+
+    /// Every counter of the state, mutable (each must be within
+    /// [`MAX_SAVED_COUNT`]: tests push them over it one at a time).
+    pub fn counters_mut(&mut self) -> Vec<&mut u64> {
+        fn stats(s: &mut Stats) -> [&mut u64; 5] {
+            [
+                &mut s.steps_accepted,
+                &mut s.steps_rejected,
+                &mut s.rhs_evaluations,
+                &mut s.jacobian_evaluations,
+                &mut s.lu_decompositions,
+            ]
+        }
+        match self {
+            SavedIntegrator::CachedExp(s) => {
+                stats(&mut s.step.stats).into_iter().chain([&mut s.since_rebuild]).collect()
+            }
+            SavedIntegrator::LinearAuto(s) => {
+                [&mut s.since_steps, &mut s.since_rebuilds, &mut s.switches, &mut s.cexp_rebuilds]
+                    .into_iter()
+                    .chain(stats(&mut s.base))
+                    .chain(s.inner.counters_mut())
+                    .collect()
+            }
+            other => stats(&mut other.step_mut().stats).into_iter().collect(),
+        }
+    }
+
+    /// The common part, mutable (tests build refused states from it).
+    pub fn step_mut(&mut self) -> &mut SavedStepState {
+        match self {
+            SavedIntegrator::Dopri5(s) | SavedIntegrator::Dop853(s) => &mut s.step,
+            SavedIntegrator::Radau5(s) => &mut s.step,
+            SavedIntegrator::Magnus4(s) => s,
+            SavedIntegrator::CachedExp(s) => &mut s.step,
+            SavedIntegrator::LinearAuto(s) => s.inner.step_mut(),
+        }
     }
 }
 

@@ -1,6 +1,6 @@
 //! Test problems shared by the integrator unit tests.
 
-use super::{Integrator, OdeSystem};
+use super::{Integrator, OdeSystem, SavedErk, SavedIntegrator, MAX_SAVED_COUNT};
 
 /// y' = λ y
 pub(crate) struct Linear {
@@ -155,4 +155,54 @@ pub(crate) fn assert_restore_bit_for_bit(
     }
     assert_eq!(a.y(), b.y());
     assert_eq!(a.stats(), b.stats());
+}
+
+/// `it` (advanced somewhere, with a state worth saving) refuses spoiled
+/// copies of its own saved state and is unchanged after each: another
+/// method's state, another dimension, each float non-finite, each counter
+/// over [`MAX_SAVED_COUNT`], a negative step proposal. Returns how many
+/// were refused.
+pub(crate) fn assert_restore_refusals(it: &mut dyn Integrator) -> usize {
+    let saved = it.save();
+    let mut bad: Vec<(String, SavedIntegrator)> = Vec::new();
+    let other = match &saved {
+        SavedIntegrator::Magnus4(s) => SavedIntegrator::Dopri5(SavedErk { step: s.clone(), err_old: 1.0 }),
+        s => SavedIntegrator::Magnus4(s.step().clone()),
+    };
+    bad.push(("another method".into(), other));
+    let mut b = saved.clone();
+    b.step_mut().y.push(0.0);
+    bad.push(("one more dimension".into(), b));
+    let mut b = saved.clone();
+    b.step_mut().y.pop();
+    bad.push(("one less dimension".into(), b));
+    let mut b = saved.clone();
+    b.step_mut().h = -1.0;
+    bad.push(("negative step proposal".into(), b));
+    let nf = saved.clone().floats_mut().len();
+    for k in 0..nf {
+        for x in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let mut b = saved.clone();
+            *b.floats_mut()[k] = x;
+            bad.push((format!("float {k} = {x}"), b));
+        }
+    }
+    let nc = saved.clone().counters_mut().len();
+    for k in 0..nc {
+        let mut b = saved.clone();
+        *b.counters_mut()[k] = MAX_SAVED_COUNT + 1;
+        bad.push((format!("counter {k} over the limit"), b));
+        let mut b = saved.clone();
+        *b.counters_mut()[k] = MAX_SAVED_COUNT;
+        it.restore(&b).unwrap_or_else(|e| panic!("counter {k} at the limit refused: {e}"));
+        it.restore(&saved).unwrap();
+    }
+    for (what, b) in &bad {
+        assert!(it.restore(b).is_err(), "{what} accepted");
+        assert_eq!(it.save(), saved, "{what} changed the integrator");
+    }
+    // and its own state is taken back
+    it.restore(&saved).unwrap();
+    assert_eq!(it.save(), saved);
+    bad.len()
 }

@@ -4,12 +4,18 @@
 //! messages of bad arguments and bad restores. The hashes were recorded
 //! before the integrators shared one state struct and one advancing method
 //! (src/integrators/state.rs); a change of any bit or message fails here.
+//! Each case has two hashes: the trajectory part (unchanged since the
+//! split, when it was recorded from the f64-vector saved states and checked
+//! against the combined pins) and the saved-state part (saved states as
+//! postcard bytes, restore messages), recorded anew when the saved states
+//! became serde-derived structs.
 //! `PIN_PRINT=1 cargo test --release --test integrators_pin -- --nocapture`
 //! prints the hashes.
 use super::{Duffing, Hash, Split};
 use nalgebra::DMatrix;
 use rotating_plate::integrators::{
-    CachedExp, Dop853, Dopri5, Integrator, LinearAuto, Magnus4, OdeSystem, Radau5, Tolerances,
+    CachedExp, Dop853, Dopri5, Integrator, LinearAuto, Magnus4, OdeSystem, Radau5, SavedErk, SavedIntegrator,
+    Tolerances, MAX_SAVED_COUNT,
 };
 
 struct VanDerPol(f64);
@@ -92,7 +98,7 @@ impl OdeSystem for Spun {
     }
 }
 
-fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_end: f64) -> [u64; 3] {
+fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_end: f64) -> [u64; 2] {
     let mut h = Split::new();
     let res = |h: &mut Split, r: Result<(), rotating_plate::integrators::IntegrationError>| match r {
         Ok(()) => h.u(1),
@@ -148,30 +154,33 @@ fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_e
     let r = integ.advance_observed(sys, f64::NAN, 10, 0.0, 1.0, &mut |_, _| {});
     res(&mut h, r);
     h.all(integ.y());
-    // restore errors
+    // restore errors: another dimension, non-finite t, negative h, a
+    // counter over the limit, another method
     let mut bad = before.clone();
-    bad.push(1.0);
+    bad.step_mut().y.push(1.0);
     h.saved_msg(&format!("{:?}", integ.restore(&bad)));
     let mut bad = before.clone();
-    bad[0] = f64::NAN;
+    bad.step_mut().t = f64::NAN;
     h.saved_msg(&format!("{:?}", integ.restore(&bad)));
     let mut bad = before.clone();
-    bad[1] = -3.0;
+    bad.step_mut().h = -3.0;
     h.saved_msg(&format!("{:?}", integ.restore(&bad)));
     let mut bad = before.clone();
-    let l = bad.len();
-    bad[l - 1] = 0.5;
+    bad.step_mut().stats.rhs_evaluations = MAX_SAVED_COUNT + 1;
     h.saved_msg(&format!("{:?}", integ.restore(&bad)));
-    h.saved_msg(&format!("{:?}", integ.restore(&before[..3])));
+    let other = match &before {
+        SavedIntegrator::Magnus4(s) => SavedIntegrator::Dopri5(SavedErk { step: s.clone(), err_old: 1.0 }),
+        s => SavedIntegrator::Magnus4(s.step().clone()),
+    };
+    h.saved_msg(&format!("{:?}", integ.restore(&other)));
     h.saved(&integ.save());
-    // The combined hash went on from whatever the restores above left (the
-    // f64-vector states took some of the spoiled ones); the trajectory part
-    // goes on from the rolled-back state `before`, restored, so that it
-    // does not depend on which spoiled states a format accepts.
-    continuation(integ, sys, t_end, &mut h.c);
+    // The trajectory part goes on from the rolled-back state `before`,
+    // restored, so that it does not depend on which spoiled states a format
+    // accepts (the f64-vector states before the serde-derived ones took
+    // some of them).
     integ.restore(&before).unwrap();
     continuation(integ, sys, t_end, &mut h.t);
-    [h.t.0, h.s.0, h.c.0]
+    [h.t.0, h.s.0]
 }
 
 /// A tolerance change, and on.
@@ -188,7 +197,7 @@ fn continuation(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, t_end: f64,
 #[test]
 fn every_integrator_is_bit_for_bit_as_recorded() {
     let tol = |rtol: f64, atol: f64| Tolerances { rtol, atol };
-    let mut v: Vec<(String, [u64; 3])> = Vec::new();
+    let mut v: Vec<(String, [u64; 2])> = Vec::new();
     for (rtol, atol) in [(1e-10, 1e-12), (1e-5, 1e-8)] {
         let mut r = Radau5::new(2, tol(rtol, atol));
         v.push((format!("radau5 duffing {rtol}"), exercise(&mut r, &mut Duffing, &[1.0, 0.0], 10.0)));
@@ -212,14 +221,13 @@ fn every_integrator_is_bit_for_bit_as_recorded() {
         }
     }
     let lines = |k: usize| -> String { v.iter().map(|(n, h)| format!("{n}: {:#018x}\n", h[k])).collect() };
-    let (trajectory, saved, combined) = (lines(0), lines(1), lines(2));
+    let (trajectory, saved) = (lines(0), lines(1));
     if std::env::var_os("PIN_PRINT").is_some() {
-        print!("trajectory:\n{trajectory}saved:\n{saved}combined:\n{combined}");
+        print!("trajectory:\n{trajectory}saved:\n{saved}");
     }
     for (got, expected, what) in [
         (&trajectory, EXPECTED_TRAJECTORY, "integrator results changed"),
         (&saved, EXPECTED_SAVED, "saved states or restore messages changed"),
-        (&combined, EXPECTED, "integrator bits changed"),
     ] {
         for (g, e) in got.lines().zip(expected.lines()) {
             assert_eq!(g, e, "{what}");
@@ -258,51 +266,26 @@ auto spun 20 0.00001 switches 6: 0x7c7a903a19b7a385
 
 /// The saved-state part: saved states and the messages of refused restores.
 const EXPECTED_SAVED: &str = "\
-radau5 duffing 0.0000000001: 0xf40f1ed379a731ae
-radau5 vdp5 0.0000000001: 0x10e03b5afecd5804
-radau5 vdp1000 0.0000000001: 0xa1b052bf3957c1f5
-dopri5 vdp 0.0000000001: 0x4d8d52cea289910f
-dop853 duffing 0.0000000001: 0x0e02a5a72b2b743c
-magnus spun 0.5 0.0000000001: 0x6d68527d872310c6
-cexp spun 0.5 0.0000000001: 0xe7b06e4e162bf3ef
-auto spun 0.5 0.0000000001 switches 6: 0x83716cff0f800a40
-magnus spun 20 0.0000000001: 0xd3772e7a1990e985
-cexp spun 20 0.0000000001: 0x1cd911dc2667d568
-auto spun 20 0.0000000001 switches 6: 0xff8877ac4640afc7
-radau5 duffing 0.00001: 0x8b228e76c1c7742c
-radau5 vdp5 0.00001: 0x4a44f08ef0e39d8e
-radau5 vdp1000 0.00001: 0x9b62cfff77044bab
-dopri5 vdp 0.00001: 0xa8aaedcb3bc7b1ee
-dop853 duffing 0.00001: 0x45946ac6c59a1107
-magnus spun 0.5 0.00001: 0xccb44ecf4e194fc5
-cexp spun 0.5 0.00001: 0x47dd715ff5d7302c
-auto spun 0.5 0.00001 switches 0: 0xee7ca48473f3d2e5
-magnus spun 20 0.00001: 0x119dd3d96b13707a
-cexp spun 20 0.00001: 0x412a8ad5d94adde5
-auto spun 20 0.00001 switches 6: 0x24d9bba040c67bea
-";
-
-const EXPECTED: &str = "\
-radau5 duffing 0.0000000001: 0x82603cb0b81b446d
-radau5 vdp5 0.0000000001: 0x599354afff497c80
-radau5 vdp1000 0.0000000001: 0xdfc3e7ade79b0e5c
-dopri5 vdp 0.0000000001: 0x01f26d3601bdb4db
-dop853 duffing 0.0000000001: 0x69e75efbf5fc6001
-magnus spun 0.5 0.0000000001: 0x732aca3ee03e6ba1
-cexp spun 0.5 0.0000000001: 0x449ec7fe9856ed50
-auto spun 0.5 0.0000000001 switches 6: 0x4ff4ece29a52a374
-magnus spun 20 0.0000000001: 0x29afe6908b93160e
-cexp spun 20 0.0000000001: 0x4669789cb72f0074
-auto spun 20 0.0000000001 switches 6: 0x310d5c92283ec7e3
-radau5 duffing 0.00001: 0x35e7b539ba98a66e
-radau5 vdp5 0.00001: 0xaa00fac3f76976c1
-radau5 vdp1000 0.00001: 0x83b671eae731f49e
-dopri5 vdp 0.00001: 0x637ed0111c16b881
-dop853 duffing 0.00001: 0xe37615210111ecc4
-magnus spun 0.5 0.00001: 0xd720a801b0d10d10
-cexp spun 0.5 0.00001: 0x03c2f7362ea19c19
-auto spun 0.5 0.00001 switches 0: 0x0f7c79858ac47d05
-magnus spun 20 0.00001: 0x7cc8f7fc246ee322
-cexp spun 20 0.00001: 0x4ce4c1d28ea2d909
-auto spun 20 0.00001 switches 6: 0x48cd926b2db5ce80
+radau5 duffing 0.0000000001: 0x1e2fdfdc55b7003d
+radau5 vdp5 0.0000000001: 0xead716e7e9451c69
+radau5 vdp1000 0.0000000001: 0x45b1cd45a23b172f
+dopri5 vdp 0.0000000001: 0x699815c90a3db196
+dop853 duffing 0.0000000001: 0x6d3e31c8d8626577
+magnus spun 0.5 0.0000000001: 0x7d71193209f6ef27
+cexp spun 0.5 0.0000000001: 0x1d6b83427217c5d5
+auto spun 0.5 0.0000000001 switches 6: 0x27f128c915eeaabb
+magnus spun 20 0.0000000001: 0xebc48ea9c41ab4f8
+cexp spun 20 0.0000000001: 0xb32adb0350dac9d0
+auto spun 20 0.0000000001 switches 6: 0x93b562a42dc26f51
+radau5 duffing 0.00001: 0x536358432bcd19ec
+radau5 vdp5 0.00001: 0x5deacf3cea5dfba8
+radau5 vdp1000 0.00001: 0x3857bd7766df9254
+dopri5 vdp 0.00001: 0xe39381da359e4056
+dop853 duffing 0.00001: 0xf62359fb34403b5c
+magnus spun 0.5 0.00001: 0x551e9e31dd3213dc
+cexp spun 0.5 0.00001: 0xf53a2f8a41d2abf6
+auto spun 0.5 0.00001 switches 0: 0x03ee5646ec59e682
+magnus spun 20 0.00001: 0x60b8303270e95f28
+cexp spun 20 0.00001: 0x72fba2c13237cb10
+auto spun 20 0.00001 switches 6: 0x68b5359fcf17af36
 ";

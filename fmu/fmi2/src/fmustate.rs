@@ -1,31 +1,63 @@
 //! Saved FMU states (`fmi2GetFMUstate` & co) and their serialized form.
 //!
-//! Serialized layout (all integers little-endian):
+//! The serialized form is an envelope, the one place that checks format
+//! version, GUID, length and checksum, around a serde-derived payload
+//! (integers of the envelope little-endian):
 //!
 //! | bytes | content |
 //! |---|---|
 //! | 8 | magic [`STATE_MAGIC`] = `b"RPFMUST1"` |
-//! | 4 | format version `u32` = [`STATE_FORMAT_VERSION`] |
+//! | 4 | format version `u32` = [`STATE_FORMAT_VERSION`] (2) |
 //! | 4 | GUID length `u32` (≤ [`MAX_GUID_LEN`]) |
 //! | n | GUID bytes (UTF-8) |
-//! | 8 | payload length `u64` |
-//! | m | payload: layer length `u32`, layer bytes, then the model's `state_bytes()` |
+//! | 8 | payload length `u64` (exactly the bytes up to the checksum) |
+//! | m | payload: a postcard-encoded [`StatePayload`] |
 //! | 8 | FNV-1a 64-bit checksum of all bytes before it |
 //!
-//! Layer bytes (version 1, [`LAYER_BYTES`] = 11): machine state `u8`,
-//! last doStep status `u8`, flag `u8` (1 if a communication step size has been
-//! seen), that step size `f64`.
+//! The payload ([`StatePayload`], in postcard's encoding: varint lengths,
+//! f64 as 8 little-endian bytes): machine state `u8`, last doStep status
+//! `u8`, the communication step size seen so far (`Option<f64>`), then the
+//! model's `state_bytes()` (a byte string; the plate and the motor put
+//! their own serde-derived, postcard-encoded state there). Decoding reads
+//! nothing outside the announced payload, refuses trailing bytes, and
+//! checks every value (known machine state and status, a finite positive
+//! step size); the model checks its bytes in `restore_state`.
+//!
+//! Format version 1 (before serde) had a hand-written layer section of 11
+//! bytes; its states are refused with the version in the message.
 
 use super::instance::MachineState;
 use super::types::fmi2Status;
+use serde::{Deserialize, Serialize};
 
 pub const STATE_MAGIC: &[u8; 8] = b"RPFMUST1";
-pub const STATE_FORMAT_VERSION: u32 = 1;
+pub const STATE_FORMAT_VERSION: u32 = 2;
 /// Longest GUID accepted when deserializing.
 pub const MAX_GUID_LEN: usize = 1024;
-pub const LAYER_BYTES: usize = 11;
 /// Tag at the start of every in-memory state, checked before use.
 pub(crate) const STATE_BOX_TAG: u64 = 0x5250_5354_4154_4531; // "RPSTATE1"
+
+/// The payload of a serialized state (serde-derived, postcard-encoded):
+/// the layer's snapshot ([`LayerSnapshot`], enums as their numbers) and the
+/// model's bytes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StatePayload {
+    pub machine: u8,
+    pub last_step_status: u8,
+    pub step_size: Option<f64>,
+    pub model: Vec<u8>,
+}
+
+/// The same fields borrowed, to encode without copying the model's bytes
+/// (postcard writes a `&[u8]` as it writes the `Vec<u8>` of
+/// [`StatePayload`]).
+#[derive(Serialize)]
+struct StatePayloadRef<'a> {
+    machine: u8,
+    last_step_status: u8,
+    step_size: Option<f64>,
+    model: &'a [u8],
+}
 
 /// 64-bit FNV-1a hash.
 pub fn fnv1a64(data: &[u8]) -> u64 {
@@ -46,34 +78,25 @@ pub struct LayerSnapshot {
 }
 
 impl LayerSnapshot {
-    fn to_bytes(self) -> [u8; LAYER_BYTES] {
-        let mut b = [0u8; LAYER_BYTES];
-        b[0] = self.machine as u8;
-        b[1] = self.last_step_status as u8;
-        b[2] = self.step_size.is_some() as u8;
-        b[3..11].copy_from_slice(&self.step_size.unwrap_or(0.0).to_le_bytes());
-        b
-    }
-    fn from_bytes(b: &[u8]) -> Result<Self, String> {
-        if b.len() != LAYER_BYTES {
-            return Err(format!("layer section has {} bytes, expected {LAYER_BYTES}", b.len()));
-        }
-        let machine = MachineState::from_u8(b[0])
+    /// The snapshot of a decoded payload: a known machine state other than
+    /// Fatal, a doStep status of OK, Warning, Discard or Error, a finite
+    /// positive step size.
+    fn from_payload(p: &StatePayload) -> Result<Self, String> {
+        let machine = MachineState::from_u8(p.machine)
             .filter(|m| *m != MachineState::Fatal)
-            .ok_or_else(|| format!("invalid instance state {} in FMU state", b[0]))?;
-        let last_step_status = fmi2Status::from_c(b[1] as i32)
+            .ok_or_else(|| format!("invalid instance state {} in FMU state", p.machine))?;
+        let last_step_status = fmi2Status::from_c(p.last_step_status as i32)
             .filter(|s| {
                 matches!(
                     s,
                     fmi2Status::fmi2OK | fmi2Status::fmi2Warning | fmi2Status::fmi2Discard | fmi2Status::fmi2Error
                 )
             })
-            .ok_or_else(|| format!("invalid last doStep status {} in FMU state", b[1]))?;
-        let h = f64::from_le_bytes(b[3..11].try_into().unwrap());
-        let step_size = match b[2] {
-            0 => None,
-            1 if h.is_finite() && h > 0.0 => Some(h),
-            _ => return Err("invalid step size record in FMU state".into()),
+            .ok_or_else(|| format!("invalid last doStep status {} in FMU state", p.last_step_status))?;
+        let step_size = match p.step_size {
+            None => None,
+            Some(h) if h.is_finite() && h > 0.0 => Some(h),
+            Some(h) => return Err(format!("invalid communication step size {h} in FMU state")),
         };
         Ok(LayerSnapshot { machine, last_step_status, step_size })
     }
@@ -93,21 +116,38 @@ impl FmuStateBox {
         FmuStateBox { tag: STATE_BOX_TAG, guid: guid.to_string(), layer, model }
     }
 
+    /// The postcard encoding of the payload (layer snapshot, model bytes).
+    fn payload(&self) -> Vec<u8> {
+        let l = &self.layer;
+        postcard::to_stdvec(&StatePayloadRef {
+            machine: l.machine as u8,
+            last_step_status: l.last_step_status as u8,
+            step_size: l.step_size,
+            model: &self.model,
+        })
+        .expect("an FMU state payload encodes")
+    }
+
     pub fn serialized_size(&self) -> usize {
-        8 + 4 + 4 + self.guid.len() + 8 + 4 + LAYER_BYTES + self.model.len() + 8
+        let payload = postcard::experimental::serialized_size(&StatePayloadRef {
+            machine: self.layer.machine as u8,
+            last_step_status: self.layer.last_step_status as u8,
+            step_size: self.layer.step_size,
+            model: &self.model,
+        })
+        .expect("an FMU state payload encodes");
+        8 + 4 + 4 + self.guid.len() + 8 + payload + 8
     }
 
     pub fn serialize(&self) -> Vec<u8> {
-        let mut out = Vec::with_capacity(self.serialized_size());
+        let payload = self.payload();
+        let mut out = Vec::with_capacity(8 + 4 + 4 + self.guid.len() + 8 + payload.len() + 8);
         out.extend_from_slice(STATE_MAGIC);
         out.extend_from_slice(&STATE_FORMAT_VERSION.to_le_bytes());
         out.extend_from_slice(&(self.guid.len() as u32).to_le_bytes());
         out.extend_from_slice(self.guid.as_bytes());
-        let payload_len = 4 + LAYER_BYTES + self.model.len();
-        out.extend_from_slice(&(payload_len as u64).to_le_bytes());
-        out.extend_from_slice(&(LAYER_BYTES as u32).to_le_bytes());
-        out.extend_from_slice(&self.layer.to_bytes());
-        out.extend_from_slice(&self.model);
+        out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+        out.extend_from_slice(&payload);
         let sum = fnv1a64(&out);
         out.extend_from_slice(&sum.to_le_bytes());
         debug_assert_eq!(out.len(), self.serialized_size());
@@ -159,11 +199,13 @@ impl FmuStateBox {
                 "serialized FMU state belongs to GUID '{guid}', this instance has GUID '{expected_guid}'"
             ));
         }
-        let mut p = Reader { b: payload, pos: 0 };
-        let layer_len = p.u32("layer length")? as usize;
-        let layer = LayerSnapshot::from_bytes(p.take(layer_len, "layer section")?)?;
-        let model = payload[p.pos..].to_vec();
-        Ok(FmuStateBox::new(&guid, layer, model))
+        let (p, rest) = postcard::take_from_bytes::<StatePayload>(payload)
+            .map_err(|e| format!("serialized FMU state: the payload does not decode ({e})"))?;
+        if !rest.is_empty() {
+            return Err(format!("serialized FMU state: {} bytes after the payload's data", rest.len()));
+        }
+        let layer = LayerSnapshot::from_payload(&p)?;
+        Ok(FmuStateBox::new(&guid, layer, p.model))
     }
 }
 

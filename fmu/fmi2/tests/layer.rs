@@ -5,7 +5,7 @@
 #![allow(non_upper_case_globals)]
 
 use fmi2_layer::api;
-use fmi2_layer::fmustate::fnv1a64;
+use fmi2_layer::fmustate::{fnv1a64, StatePayload};
 use fmi2_layer::instance::{Instance, MachineState};
 mod common;
 use common::testmodel::{self, vr, Oscillator};
@@ -1067,12 +1067,23 @@ fn bad_serialized_states_refused() {
         assert!(p.is_null());
         assert!(f.last_error().contains(needle), "{needle}: {:?}", f.log.all());
     };
-    for n in [0, 5, 8, 12, 20, bytes.len() / 2, bytes.len() - 1] {
+    // every prefix
+    for n in 0..bytes.len() {
         expect(&bytes[..n], "truncated");
     }
     let mut long = bytes.clone();
     long.extend_from_slice(&[0, 0, 0]);
     expect(&long, "too long");
+    // any single flipped byte: the checksum (or, in the header, the
+    // magic, version or lengths) refuses it
+    for i in 0..bytes.len() {
+        let mut c = bytes.clone();
+        c[i] ^= 0x5a;
+        f.log.take();
+        let (st, p) = f.deserialize(&c);
+        assert_eq!(st, fmi2Error, "byte {i} flipped");
+        assert!(p.is_null());
+    }
     for i in [20, 40, bytes.len() - 20, bytes.len() - 3] {
         let mut c = bytes.clone();
         c[i] ^= 0x5a;
@@ -1081,9 +1092,13 @@ fn bad_serialized_states_refused() {
     let mut c = bytes.clone();
     c[0] = b'X';
     expect(&c, "wrong magic");
-    let mut c = bytes.clone();
-    c[8] = 2;
-    expect(&c, "format version 2");
+    // a state of format version 1 (before the serde payload) and of a
+    // later version
+    for v in [1u8, 3] {
+        let mut c = bytes.clone();
+        c[8] = v;
+        expect(&c, &format!("format version {v}, this FMU reads version 2"));
+    }
     // another GUID, consistent checksum
     let glen = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
     let mut c = bytes.clone();
@@ -1098,6 +1113,40 @@ fn bad_serialized_states_refused() {
     let off = 16 + glen;
     c[off..off + 8].copy_from_slice(&u64::MAX.to_le_bytes());
     expect(&c, "truncated");
+    // payloads with a consistent envelope and checksum but bad contents
+    let payload_at = 16 + glen + 8;
+    let payload: StatePayload = postcard::from_bytes(&bytes[payload_at..bytes.len() - 8]).unwrap();
+    let with_payload = |p: &[u8]| {
+        let mut c = bytes[..16 + glen].to_vec();
+        c.extend_from_slice(&(p.len() as u64).to_le_bytes());
+        c.extend_from_slice(p);
+        let sum = fnv1a64(&c);
+        c.extend_from_slice(&sum.to_le_bytes());
+        c
+    };
+    let enc = |p: &StatePayload| postcard::to_stdvec(p).unwrap();
+    // the payload re-encoded is accepted (the envelope is built right)
+    let (st, p) = f.deserialize(&with_payload(&enc(&payload)));
+    assert_eq!(st, fmi2OK);
+    f.free_state(p);
+    let mut long = enc(&payload);
+    long.push(0);
+    expect(&with_payload(&long), "bytes after the payload's data");
+    let full = enc(&payload);
+    for n in 0..full.len() {
+        f.log.take();
+        let (st, p) = f.deserialize(&with_payload(&full[..n]));
+        assert_eq!(st, fmi2Error, "payload cut to {n} bytes");
+        assert!(p.is_null());
+    }
+    for h in [f64::NAN, f64::INFINITY, -0.1, 0.0] {
+        let bad = StatePayload { step_size: Some(h), ..payload.clone() };
+        expect(&with_payload(&enc(&bad)), "invalid communication step size");
+    }
+    let bad = StatePayload { machine: 99, ..payload.clone() };
+    expect(&with_payload(&enc(&bad)), "invalid instance state 99");
+    let bad = StatePayload { last_step_status: 4, ..payload.clone() };
+    expect(&with_payload(&enc(&bad)), "invalid last doStep status 4");
     // NULL bytes with size > 0
     let mut p: fmi2FMUstate = null_mut();
     assert_eq!(unsafe { api::de_serialize_fmu_state::<M>(f.c, null(), 10, &mut p) }, fmi2Error);
@@ -1339,9 +1388,10 @@ fn randomized_call_sequences() {
                                 assert_eq!(st, fmi2Error, "seed {seed} call {i}: corrupted state accepted");
                             }
                             if st == fmi2OK {
-                                // machine state stored in the bytes: byte after payload length + layer length
+                                // machine state stored in the bytes: the payload's first
+                                // byte (a u8 in postcard), after the payload length
                                 let glen = u32::from_le_bytes(b[12..16].try_into().unwrap()) as usize;
-                                let ms = MachineState::from_u8(b[16 + glen + 8 + 4]).unwrap();
+                                let ms = MachineState::from_u8(b[16 + glen + 8]).unwrap();
                                 states.push((s, ms));
                             }
                             ("deserialize", st)

@@ -25,10 +25,11 @@
 //! fails otherwise ends in a terminating fmi2Discard with its cause.
 
 use crate::drive::system::{outputs, DriveOutputs, DriveSystem, InputSource, DIM};
-use crate::drive::{Coupling, DriveParams, DriveSimulation, Inputs, ParameterError, Setpoint};
+use crate::drive::{Coupling, DriveParams, DriveSimulation, Inputs, ParameterError, SavedDrive, Setpoint};
 use crate::integrators::{IntegrationError, OdeSystem};
 use fmi2_layer::model::{FmuModel, ModelError, StepOutcome};
 use fmi2_layer::table::VariableTable;
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 pub mod directional;
@@ -334,36 +335,23 @@ impl DriveFmu {
     }
 }
 
-/// Little-endian reader of a byte string (never panics: every read checks
-/// the length).
-struct Reader<'a> {
-    b: &'a [u8],
-    pos: usize,
-}
-
-impl<'a> Reader<'a> {
-    fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
-        let end = self.pos.checked_add(n).filter(|&e| e <= self.b.len()).ok_or("FMU state is truncated")?;
-        let s = &self.b[self.pos..end];
-        self.pos = end;
-        Ok(s)
-    }
-    fn u64(&mut self) -> Result<u64, String> {
-        Ok(u64::from_le_bytes(self.take(8)?.try_into().unwrap()))
-    }
-    fn f64s(&mut self, n: usize) -> Result<Vec<f64>, String> {
-        if n > self.b.len() / 8 {
-            return Err("FMU state has an invalid length".into());
-        }
-        Ok(self.take(8 * n)?.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).collect())
-    }
-    fn flag(&mut self, what: &str) -> Result<bool, String> {
-        match self.take(1)?[0] {
-            0 => Ok(false),
-            1 => Ok(true),
-            _ => Err(format!("FMU state is corrupted ({what} flag)")),
-        }
-    }
+/// The motor's FMU state: serde-derived, postcard-encoded by `state_bytes`
+/// into the FMI layer's versioned, checksummed envelope.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MotorState {
+    /// The drive parameters (JSON) without the setpoint, which is in
+    /// `setpoint` (the setpoint variables).
+    pub params: String,
+    pub setpoint: [f64; 7],
+    pub t_start: f64,
+    /// `[omega_ref, u_ff, tau_load, J_load, tau_load_state]`.
+    pub inputs: [f64; 5],
+    pub max_steps: i32,
+    pub rtol_explicit: bool,
+    /// The simulation, once built.
+    pub sim: Option<SavedDrive>,
+    /// Model Exchange: the master's time and x (only with a simulation).
+    pub me: Option<(f64, [f64; DIM])>,
 }
 
 impl FmuModel for DriveFmu {
@@ -466,88 +454,56 @@ impl FmuModel for DriveFmu {
 
     /// Parameters (JSON), setpoint variables, start time, inputs,
     /// max_steps, the rtol flag, the simulation's saved state and the Model
-    /// Exchange state.
+    /// Exchange state, as a [`MotorState`].
     fn state_bytes(&self) -> Vec<u8> {
-        let mut b = Vec::new();
-        let json = serde_json::to_string(&self.params).expect("drive parameters serialize");
-        b.extend_from_slice(&(json.len() as u64).to_le_bytes());
-        b.extend_from_slice(json.as_bytes());
         let i = &self.inputs;
-        let scalars = [self.t_start, i.omega_ref, i.u_ff, i.tau_load, i.j_load, i.tau_load_state];
-        for v in self.sp.to_array().iter().chain(&scalars) {
-            b.extend_from_slice(&v.to_le_bytes());
-        }
-        b.extend_from_slice(&self.max_steps.to_le_bytes());
-        b.push(self.rtol_explicit as u8);
-        match &self.sim {
-            None => b.push(0),
-            Some(sim) => {
-                b.push(1);
-                let s = sim.save();
-                b.extend_from_slice(&(s.len() as u64).to_le_bytes());
-                for v in s {
-                    b.extend_from_slice(&v.to_le_bytes());
-                }
-            }
-        }
-        match (&self.sim, &self.me) {
-            (Some(_), Some((t, x))) => {
-                b.push(1);
-                for v in std::iter::once(t).chain(x) {
-                    b.extend_from_slice(&v.to_le_bytes());
-                }
-            }
-            _ => b.push(0),
-        }
-        b
+        super::encode_state(&MotorState {
+            params: serde_json::to_string(&self.params).expect("drive parameters serialize"),
+            setpoint: self.sp.to_array(),
+            t_start: self.t_start,
+            inputs: [i.omega_ref, i.u_ff, i.tau_load, i.j_load, i.tau_load_state],
+            max_steps: self.max_steps,
+            rtol_explicit: self.rtol_explicit,
+            sim: self.sim.as_ref().map(|sim| sim.save()),
+            me: match (&self.sim, &self.me) {
+                (Some(_), Some(me)) => Some(*me),
+                _ => None,
+            },
+        })
     }
 
     fn restore_state(&mut self, bytes: &[u8]) -> Result<(), String> {
-        let mut r = Reader { b: bytes, pos: 0 };
-        let len = r.u64()?;
-        if len > bytes.len() as u64 {
-            return Err("FMU state has an invalid parameter length".into());
-        }
-        let text = std::str::from_utf8(r.take(len as usize)?).map_err(|_| "FMU state parameters are not UTF-8")?;
-        let params = DriveFmu::params_from_json(text).map_err(|e| format!("FMU state parameters: {e}"))?;
+        let st: MotorState = super::decode_state(bytes)?;
+        let params = DriveFmu::params_from_json(&st.params).map_err(|e| format!("FMU state parameters: {e}"))?;
         if params.setpoint != Setpoint::None {
             return Err("FMU state parameters hold a setpoint outside the setpoint variables".into());
         }
-        let sp = SetpointVars::from_array(&r.f64s(7)?)?;
-        let s = r.f64s(6)?;
-        let inputs = Inputs { omega_ref: s[1], u_ff: s[2], tau_load: s[3], j_load: s[4], tau_load_state: s[5] };
-        if !s[0].is_finite() {
+        let sp = SetpointVars::from_array(&st.setpoint)?;
+        let [omega_ref, u_ff, tau_load, j_load, tau_load_state] = st.inputs;
+        let inputs = Inputs { omega_ref, u_ff, tau_load, j_load, tau_load_state };
+        if !st.t_start.is_finite() {
             return Err("FMU state holds a non-finite start time".into());
         }
         inputs.validate().map_err(|e| format!("FMU state input {e}"))?;
-        let max_steps = i32::from_le_bytes(r.take(4)?.try_into().unwrap());
+        let max_steps = st.max_steps;
         if max_steps < 1 {
             return Err(format!("FMU state holds solver.max_steps = {max_steps}"));
         }
-        let rtol_explicit = r.flag("rtol")?;
-        let sim_data = if r.flag("simulation")? {
-            let n = r.u64()?;
-            Some(r.f64s(usize::try_from(n).map_err(|_| "FMU state has an invalid length")?)?)
-        } else {
-            None
-        };
-        let me = if r.flag("Model Exchange")? {
-            if sim_data.is_none() {
-                return Err("FMU state has a Model Exchange state without a simulation".into());
+        let rtol_explicit = st.rtol_explicit;
+        let me = match st.me {
+            Some((t, x)) => {
+                if st.sim.is_none() {
+                    return Err("FMU state has a Model Exchange state without a simulation".into());
+                }
+                if !t.is_finite() || !x.iter().all(|x| x.is_finite()) {
+                    return Err("FMU state holds non-finite Model Exchange states".into());
+                }
+                Some((t, x))
             }
-            let v = r.f64s(1 + DIM)?;
-            if !v.iter().all(|x| x.is_finite()) {
-                return Err("FMU state holds non-finite Model Exchange states".into());
-            }
-            let mut x = [0.0; DIM];
-            x.copy_from_slice(&v[1..]);
-            Some((v[0], x))
-        } else {
-            None
+            None => None,
         };
-        if r.pos != bytes.len() {
-            return Err("FMU state has trailing bytes".into());
-        }
+        let sim_data = st.sim;
+        let t_start = st.t_start;
         let sim = match sim_data {
             None => None,
             Some(data) => {
@@ -563,7 +519,7 @@ impl FmuModel for DriveFmu {
         // Everything checked: apply (a failed restore leaves the instance as it was).
         self.params = params;
         self.sp = sp;
-        self.t_start = s[0];
+        self.t_start = t_start;
         self.inputs = inputs;
         self.max_steps = max_steps;
         self.rtol_explicit = rtol_explicit;

@@ -32,9 +32,10 @@ use crate::config::{Config, ConfigError, Drive};
 use crate::hub::Profile;
 use crate::integrators::{IntegrationError, Tolerances};
 use crate::model::{Bounds, OutputGroups, Outputs, Plate, Scratch};
-use crate::simulation::Simulation;
+use crate::simulation::{SavedSimulation, Simulation};
 use fmi2_layer::model::{FmuModel, ModelError, StepOutcome};
 use fmi2_layer::table::VariableTable;
+use serde::{Deserialize, Serialize};
 pub mod directional;
 pub mod pack;
 pub mod variables;
@@ -93,6 +94,25 @@ struct MeState {
     t: f64,
     x: Vec<f64>,
     scratch: Scratch,
+}
+
+/// The plate's FMU state: serde-derived, postcard-encoded by `state_bytes`
+/// into the FMI layer's versioned, checksummed envelope.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlateState {
+    /// The configuration in force (canonical JSON); its structure (level,
+    /// boundary, in-plane fields, modes, rotary inertia, hub drive) must be
+    /// the instance's.
+    pub config: String,
+    pub t_start: f64,
+    pub omega: f64,
+    pub omega_dot: f64,
+    pub tau_drive: f64,
+    pub max_steps: i32,
+    /// The simulation, once built.
+    pub sim: Option<SavedSimulation>,
+    /// Model Exchange: the master's time and x (only with a simulation).
+    pub me: Option<(f64, Vec<f64>)>,
 }
 
 /// The part of a configuration that needs a new assembly when it changes.
@@ -609,109 +629,50 @@ impl FmuModel for PlateFmu {
     }
 
     fn state_bytes(&self) -> Vec<u8> {
-        let mut b = Vec::new();
-        let cfg = self.cfg.canonical();
-        b.extend_from_slice(&(cfg.len() as u64).to_le_bytes());
-        b.extend_from_slice(cfg.as_bytes());
-        for v in [self.t_start, self.omega, self.omega_dot] {
-            b.extend_from_slice(&v.to_le_bytes());
-        }
-        b.extend_from_slice(&self.max_steps.to_le_bytes());
-        match &self.sim {
-            None => b.push(0),
-            Some(sim) => {
-                b.push(1);
-                let s = sim.save();
-                b.extend_from_slice(&(s.len() as u64).to_le_bytes());
-                for v in s {
-                    b.extend_from_slice(&v.to_le_bytes());
-                }
-            }
-        }
-        // Model Exchange section (absent in states written before it
-        // existed): flag, then t and the 2n states.
-        match (&self.sim, &self.me) {
-            (Some(_), Some(me)) => {
-                b.push(1);
-                b.extend_from_slice(&me.t.to_le_bytes());
-                for v in &me.x {
-                    b.extend_from_slice(&v.to_le_bytes());
-                }
-            }
-            _ => b.push(0),
-        }
-        if self.torque_driven() {
-            b.extend_from_slice(&self.tau_drive.to_le_bytes());
-        }
-        b
+        let me = match (&self.sim, &self.me) {
+            (Some(_), Some(me)) => Some((me.t, me.x.clone())),
+            _ => None,
+        };
+        super::encode_state(&PlateState {
+            config: self.cfg.canonical(),
+            t_start: self.t_start,
+            omega: self.omega,
+            omega_dot: self.omega_dot,
+            tau_drive: self.tau_drive,
+            max_steps: self.max_steps,
+            sim: self.sim.as_ref().map(|sim| sim.save()),
+            me,
+        })
     }
 
     fn restore_state(&mut self, b: &[u8]) -> Result<(), String> {
-        let mut pos = 0usize;
-        let mut take = |n: usize| -> Result<&[u8], String> {
-            let end = pos.checked_add(n).filter(|&e| e <= b.len()).ok_or("FMU state is truncated")?;
-            let s = &b[pos..end];
-            pos = end;
-            Ok(s)
-        };
-        let len = u64::from_le_bytes(take(8)?.try_into().unwrap());
-        if len > b.len() as u64 {
-            return Err("FMU state has an invalid configuration length".into());
-        }
-        let text = std::str::from_utf8(take(len as usize)?).map_err(|_| "FMU state configuration is not UTF-8")?;
-        let cfg = Config::from_json(text).map_err(|e| format!("FMU state configuration: {e}"))?;
+        let st: PlateState = super::decode_state(b)?;
+        let cfg = Config::from_json(&st.config).map_err(|e| format!("FMU state configuration: {e}"))?;
         let base = &self.base;
         if (cfg.level, cfg.boundary, cfg.inplane(), &cfg.modes, cfg.rotary_inertia, cfg.hub.drive)
             != (base.level, base.boundary, base.inplane(), &base.modes, base.rotary_inertia, base.hub.drive)
         {
             return Err("FMU state belongs to a different model structure (level, boundary, modes, hub drive)".into());
         }
-        let f = |s: &[u8]| f64::from_le_bytes(s.try_into().unwrap());
-        let t_start = f(take(8)?);
-        let omega = f(take(8)?);
-        let omega_dot = f(take(8)?);
-        let max_steps = i32::from_le_bytes(take(4)?.try_into().unwrap());
-        let has_sim = take(1)?[0];
-        let sim_data = match has_sim {
-            0 => None,
-            1 => {
-                let n = u64::from_le_bytes(take(8)?.try_into().unwrap());
-                if n > (b.len() as u64) / 8 {
-                    return Err("FMU state has an invalid integrator length".into());
-                }
-                let raw = take(8 * n as usize)?;
-                Some(raw.chunks_exact(8).map(f).collect::<Vec<f64>>())
-            }
-            _ => return Err("FMU state is corrupted (simulation flag)".into()),
-        };
-        let nx = self.n_states();
-        // (take(1) fails only at the end of the bytes: no section)
-        let me_data = match take(1) {
-            Err(_) => None,
-            Ok(flag) => match flag[0] {
-                0 => None,
-                1 if sim_data.is_some() => {
-                    let raw = take(8 * (1 + nx))?;
-                    let v: Vec<f64> = raw.chunks_exact(8).map(f).collect();
-                    if !v.iter().all(|x| x.is_finite()) {
-                        return Err("FMU state holds non-finite Model Exchange states".into());
-                    }
-                    Some(v)
-                }
-                _ => return Err("FMU state is corrupted (Model Exchange flag)".into()),
-            },
-        };
-        // torque drive: the drive torque input
-        let tau_drive = if self.torque_driven() { f(take(8)?) } else { 0.0 };
-        if pos != b.len() {
-            return Err("FMU state has trailing bytes".into());
-        }
-        if !tau_drive.is_finite() {
-            return Err("FMU state holds a non-finite tau_drive".into());
-        }
-        if ![t_start, omega, omega_dot].iter().all(|v| v.is_finite()) || max_steps < 1 {
+        if ![st.t_start, st.omega, st.omega_dot].iter().all(|v| v.is_finite()) || st.max_steps < 1 {
             return Err("FMU state holds invalid values".into());
         }
+        if !st.tau_drive.is_finite() {
+            return Err("FMU state holds a non-finite tau_drive".into());
+        }
+        let nx = self.n_states();
+        if let Some((t, x)) = &st.me {
+            if st.sim.is_none() {
+                return Err("FMU state has a Model Exchange state without a simulation".into());
+            }
+            if x.len() != nx {
+                return Err(format!("FMU state has {} Model Exchange states, this model has {nx}", x.len()));
+            }
+            if !t.is_finite() || !x.iter().all(|v| v.is_finite()) {
+                return Err("FMU state holds non-finite Model Exchange states".into());
+            }
+        }
+        let PlateState { t_start, omega, omega_dot, tau_drive, max_steps, sim: sim_data, me: me_data, .. } = st;
         // Everything checked: apply (a failed restore leaves the instance as it was).
         let old = (self.cfg.clone(), self.sim.take(), self.t_start, self.me.take());
         self.cfg = cfg;
@@ -723,9 +684,9 @@ impl FmuModel for PlateFmu {
                 return Err(format!("FMU state integrator data: {e}"));
             }
         }
-        if let Some(v) = me_data {
+        if let Some((t, x)) = me_data {
             let scratch = self.sim.as_ref().unwrap().plate.scratch();
-            self.me = Some(MeState { t: v[0], x: v[1..].to_vec(), scratch });
+            self.me = Some(MeState { t, x, scratch });
         }
         self.omega = omega;
         self.omega_dot = omega_dot;
