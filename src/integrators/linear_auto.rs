@@ -32,7 +32,7 @@
 
 use super::cexp::CachedExp;
 use super::dop853::Dop853;
-use super::state::{check_count, grid_parts, SavedIntegrator, SavedLinearAuto};
+use super::state::{check_count, grid_parts, SavedActive, SavedIntegrator, SavedLinearAuto};
 use super::{IntegrationError, Integrator, Observations, Observer, OdeSystem, Stats, StepState, Tolerances};
 
 pub struct LinearAuto {
@@ -347,18 +347,15 @@ impl Integrator for LinearAuto {
             base: self.base,
             cexp_rebuilds: self.cexp.rebuilds,
             rate_fail: self.rate_fail.clone(),
-            inner: Box::new(if self.on_dop { self.dop.save() } else { self.cexp.save() }),
+            inner: SavedActive::from_saved(if self.on_dop { self.dop.save() } else { self.cexp.save() })
+                .expect("DOP853 and the cached exponential save their own variants"),
         })
     }
     fn restore(&mut self, saved: &SavedIntegrator) -> Result<(), String> {
         let SavedIntegrator::LinearAuto(s) = saved else {
             return Err(saved.wrong_method("LinearAuto"));
         };
-        let on_dop = match *s.inner {
-            SavedIntegrator::Dop853(_) => true,
-            SavedIntegrator::CachedExp(_) => false,
-            ref other => return Err(format!("auto-integrator state: the active integrator is {}", other.method())),
-        };
+        let on_dop = matches!(s.inner, SavedActive::Dop853(_));
         let finite = |x: f64| x.is_finite();
         if !finite(s.since_t)
             || !s.retry_after.is_none_or(finite)
@@ -385,10 +382,11 @@ impl Integrator for LinearAuto {
         ] {
             check_count(what, n)?;
         }
+        let inner = s.inner.to_saved();
         if on_dop {
-            self.dop.restore(&s.inner)?;
+            self.dop.restore(&inner)?;
         } else {
-            self.cexp.restore(&s.inner)?;
+            self.cexp.restore(&inner)?;
         }
         self.on_dop = on_dop;
         self.since_t = s.since_t;
@@ -530,10 +528,6 @@ mod tests {
                 assert_eq!(bits(&a), bits(&b), "Ω {omega}, call {k}");
             }
             assert_eq!(a.stats(), b.stats());
-            // the active integrator neither DOP853 nor the cached exponential
-            let SavedIntegrator::LinearAuto(mut s) = saved.clone() else { panic!() };
-            s.inner = Box::new(SavedIntegrator::Magnus4(saved.step().clone()));
-            assert!(LinearAuto::new(4, TOL).restore(&SavedIntegrator::LinearAuto(s)).is_err());
             let mut bad = saved.clone();
             bad.step_mut().y.pop();
             assert!(LinearAuto::new(4, TOL).restore(&bad).is_err());

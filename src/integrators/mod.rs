@@ -30,8 +30,8 @@ pub use linear_auto::LinearAuto;
 pub use magnus::Magnus4;
 pub use radau5::Radau5;
 pub use state::{
-    check_count, SavedCachedExp, SavedErk, SavedIntegrator, SavedLinearAuto, SavedRadau5, SavedStepState, StepState,
-    MAX_SAVED_COUNT,
+    check_count, SavedActive, SavedCachedExp, SavedErk, SavedIntegrator, SavedLinearAuto, SavedRadau5, SavedStepState,
+    StepState, MAX_SAVED_COUNT,
 };
 
 /// A callback receiving `(t, y)` at observation points.

@@ -239,7 +239,90 @@ pub struct SavedLinearAuto {
     pub cexp_rebuilds: u64,
     /// Rates of the coefficients at the last failure (at most 64).
     pub rate_fail: Vec<f64>,
-    pub inner: Box<SavedIntegrator>,
+    pub inner: SavedActive,
+}
+
+/// The active integrator of a [`SavedLinearAuto`]. Its own type rather than
+/// a nested [`SavedIntegrator`], so a state cannot nest without bound (the
+/// decoding of crafted bytes would recurse as deep as they nest).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum SavedActive {
+    Dop853(SavedErk),
+    CachedExp(SavedCachedExp),
+}
+
+impl SavedActive {
+    /// The state as the active integrator restores it.
+    pub(crate) fn to_saved(&self) -> SavedIntegrator {
+        match self {
+            SavedActive::Dop853(s) => SavedIntegrator::Dop853(s.clone()),
+            SavedActive::CachedExp(s) => SavedIntegrator::CachedExp(s.clone()),
+        }
+    }
+
+    /// The active part of a [`super::LinearAuto`] from the active
+    /// integrator's own saved state (DOP853 or the cached exponential).
+    pub(crate) fn from_saved(s: SavedIntegrator) -> Option<SavedActive> {
+        match s {
+            SavedIntegrator::Dop853(s) => Some(SavedActive::Dop853(s)),
+            SavedIntegrator::CachedExp(s) => Some(SavedActive::CachedExp(s)),
+            _ => None,
+        }
+    }
+
+    fn step(&self) -> &SavedStepState {
+        match self {
+            SavedActive::Dop853(s) => &s.step,
+            SavedActive::CachedExp(s) => &s.step,
+        }
+    }
+
+    fn step_mut(&mut self) -> &mut SavedStepState {
+        match self {
+            SavedActive::Dop853(s) => &mut s.step,
+            SavedActive::CachedExp(s) => &mut s.step,
+        }
+    }
+
+    fn floats_mut(&mut self) -> Vec<&mut f64> {
+        match self {
+            SavedActive::Dop853(s) => erk_floats(s),
+            SavedActive::CachedExp(s) => cexp_floats(s),
+        }
+    }
+
+    fn counters_mut(&mut self) -> Vec<&mut u64> {
+        match self {
+            SavedActive::Dop853(s) => stats_counters(&mut s.step.stats).into_iter().collect(),
+            SavedActive::CachedExp(s) => cexp_counters(s),
+        }
+    }
+}
+
+fn step_floats(s: &mut SavedStepState) -> impl Iterator<Item = &mut f64> {
+    [&mut s.t, &mut s.h].into_iter().chain(s.y.iter_mut())
+}
+
+fn erk_floats(s: &mut SavedErk) -> Vec<&mut f64> {
+    step_floats(&mut s.step).chain([&mut s.err_old]).collect()
+}
+
+fn cexp_floats(s: &mut SavedCachedExp) -> Vec<&mut f64> {
+    step_floats(&mut s.step).chain([&mut s.rho, &mut s.cache_h]).chain(s.coefficients.iter_mut()).collect()
+}
+
+fn stats_counters(s: &mut Stats) -> [&mut u64; 5] {
+    [
+        &mut s.steps_accepted,
+        &mut s.steps_rejected,
+        &mut s.rhs_evaluations,
+        &mut s.jacobian_evaluations,
+        &mut s.lu_decompositions,
+    ]
+}
+
+fn cexp_counters(s: &mut SavedCachedExp) -> Vec<&mut u64> {
+    stats_counters(&mut s.step.stats).into_iter().chain([&mut s.since_rebuild]).collect()
 }
 
 /// The saved state of any integrator ([`super::Integrator::save`]): what
@@ -287,22 +370,15 @@ impl SavedIntegrator {
     /// Every float of the state, mutable (each must be finite: tests spoil
     /// them one at a time).
     pub fn floats_mut(&mut self) -> Vec<&mut f64> {
-        fn step(s: &mut SavedStepState) -> impl Iterator<Item = &mut f64> {
-            [&mut s.t, &mut s.h].into_iter().chain(s.y.iter_mut())
-        }
         match self {
-            SavedIntegrator::Dopri5(s) | SavedIntegrator::Dop853(s) => {
-                step(&mut s.step).chain([&mut s.err_old]).collect()
-            }
-            SavedIntegrator::Radau5(s) => step(&mut s.step)
+            SavedIntegrator::Dopri5(s) | SavedIntegrator::Dop853(s) => erk_floats(s),
+            SavedIntegrator::Radau5(s) => step_floats(&mut s.step)
                 .chain([&mut s.faccon, &mut s.h_acc, &mut s.err_acc, &mut s.h_old, &mut s.h_lu])
                 .chain(s.cont.iter_mut().flatten())
                 .chain(s.jac.iter_mut())
                 .collect(),
-            SavedIntegrator::Magnus4(s) => step(s).collect(),
-            SavedIntegrator::CachedExp(s) => {
-                step(&mut s.step).chain([&mut s.rho, &mut s.cache_h]).chain(s.coefficients.iter_mut()).collect()
-            }
+            SavedIntegrator::Magnus4(s) => step_floats(s).collect(),
+            SavedIntegrator::CachedExp(s) => cexp_floats(s),
             SavedIntegrator::LinearAuto(s) => [&mut s.since_t, &mut s.retry_span]
                 .into_iter()
                 .chain(s.retry_after.as_mut())
@@ -315,27 +391,16 @@ impl SavedIntegrator {
     /// Every counter of the state, mutable (each must be within
     /// [`MAX_SAVED_COUNT`]: tests push them over it one at a time).
     pub fn counters_mut(&mut self) -> Vec<&mut u64> {
-        fn stats(s: &mut Stats) -> [&mut u64; 5] {
-            [
-                &mut s.steps_accepted,
-                &mut s.steps_rejected,
-                &mut s.rhs_evaluations,
-                &mut s.jacobian_evaluations,
-                &mut s.lu_decompositions,
-            ]
-        }
         match self {
-            SavedIntegrator::CachedExp(s) => {
-                stats(&mut s.step.stats).into_iter().chain([&mut s.since_rebuild]).collect()
-            }
+            SavedIntegrator::CachedExp(s) => cexp_counters(s),
             SavedIntegrator::LinearAuto(s) => {
                 [&mut s.since_steps, &mut s.since_rebuilds, &mut s.switches, &mut s.cexp_rebuilds]
                     .into_iter()
-                    .chain(stats(&mut s.base))
+                    .chain(stats_counters(&mut s.base))
                     .chain(s.inner.counters_mut())
                     .collect()
             }
-            other => stats(&mut other.step_mut().stats).into_iter().collect(),
+            other => stats_counters(&mut other.step_mut().stats).into_iter().collect(),
         }
     }
 

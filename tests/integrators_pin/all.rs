@@ -273,10 +273,10 @@ dopri5 vdp 0.0000000001: 0x699815c90a3db196
 dop853 duffing 0.0000000001: 0x6d3e31c8d8626577
 magnus spun 0.5 0.0000000001: 0x7d71193209f6ef27
 cexp spun 0.5 0.0000000001: 0x1d6b83427217c5d5
-auto spun 0.5 0.0000000001 switches 6: 0x27f128c915eeaabb
+auto spun 0.5 0.0000000001 switches 6: 0x8ca3db27f0d4c51b
 magnus spun 20 0.0000000001: 0xebc48ea9c41ab4f8
 cexp spun 20 0.0000000001: 0xb32adb0350dac9d0
-auto spun 20 0.0000000001 switches 6: 0x93b562a42dc26f51
+auto spun 20 0.0000000001 switches 6: 0x09f4fb9046b29831
 radau5 duffing 0.00001: 0x536358432bcd19ec
 radau5 vdp5 0.00001: 0x5deacf3cea5dfba8
 radau5 vdp1000 0.00001: 0x3857bd7766df9254
@@ -284,8 +284,8 @@ dopri5 vdp 0.00001: 0xe39381da359e4056
 dop853 duffing 0.00001: 0xf62359fb34403b5c
 magnus spun 0.5 0.00001: 0x551e9e31dd3213dc
 cexp spun 0.5 0.00001: 0xf53a2f8a41d2abf6
-auto spun 0.5 0.00001 switches 0: 0x03ee5646ec59e682
+auto spun 0.5 0.00001 switches 0: 0xd53cee53d5048f22
 magnus spun 20 0.00001: 0x60b8303270e95f28
 cexp spun 20 0.00001: 0x72fba2c13237cb10
-auto spun 20 0.00001 switches 6: 0x68b5359fcf17af36
+auto spun 20 0.00001 switches 6: 0x0da3293e26624cf6
 ";
