@@ -4,10 +4,14 @@
 //! on three systems. The hashes were recorded from the integrators as they
 //! were before their step loop became one generic implementation over a
 //! tableau (src/integrators/erk.rs); a change of any result bit fails here.
+//! Trajectory and saved states are hashed apart: the trajectory hashes were
+//! split from the combined ones with the integrators unchanged; the
+//! saved-state hashes (postcard bytes of the serde-derived saved states)
+//! were recorded anew with them.
 //! `PIN_PRINT=1 cargo test --release --test integrators_pin -- --nocapture`
 //! prints the hashes.
 
-use rotating_plate::integrators::{Dop853, Dopri5, Integrator, OdeSystem, Tolerances};
+use rotating_plate::integrators::{Dop853, Dopri5, Integrator, OdeSystem, SavedIntegrator, Tolerances};
 
 /// Every integrator, pinned the same way.
 #[path = "integrators_pin/all.rs"]
@@ -38,6 +42,47 @@ impl Hash {
         for b in s.bytes() {
             self.u(b as u64);
         }
+    }
+}
+
+/// A trajectory hash and a saved-state hash, fed separately.
+struct Split {
+    /// Everything but saved states and restore messages: results, observed
+    /// output, interpolation, statistics, rollbacks.
+    t: Hash,
+    /// Saved states (their postcard encoding) and the messages of refused
+    /// restores.
+    s: Hash,
+}
+
+impl Split {
+    fn new() -> Split {
+        Split { t: Hash::new(), s: Hash::new() }
+    }
+    fn u(&mut self, v: u64) {
+        self.t.u(v);
+    }
+    fn f(&mut self, v: f64) {
+        self.t.f(v);
+    }
+    fn all(&mut self, v: &[f64]) {
+        self.t.all(v);
+    }
+    fn s(&mut self, v: &str) {
+        self.t.s(v);
+    }
+    /// Into the trajectory hash only (what the combined hash of the pins
+    /// before the split did not have).
+    fn t_only(&mut self, v: &[f64]) {
+        self.t.all(v);
+    }
+    fn saved(&mut self, v: &SavedIntegrator) {
+        for b in postcard::to_stdvec(v).unwrap() {
+            self.s.u(b as u64);
+        }
+    }
+    fn saved_msg(&mut self, v: &str) {
+        self.s.s(v);
     }
 }
 
@@ -80,8 +125,8 @@ impl OdeSystem for VanDerPol {
     }
 }
 
-fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_end: f64) -> u64 {
-    let mut h = Hash::new();
+fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_end: f64) -> [u64; 2] {
+    let mut h = Split::new();
     integ.reset(0.0, y0);
     // many short calls
     let n = 40;
@@ -95,7 +140,7 @@ fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_e
     h.u(s.steps_rejected);
     h.u(s.rhs_evaluations);
     let saved = integ.save();
-    h.all(&saved);
+    h.saved(&saved);
     // one long observed call
     let mut obs = Vec::new();
     integ
@@ -120,11 +165,14 @@ fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_e
     let before = integ.save();
     assert!(integ.advance(sys, 3.0 * t_end, 3).is_err());
     assert_eq!(integ.save(), before);
-    h.all(&before);
-    h.0
+    h.saved(&before);
+    // the rolled-back state, in the trajectory part too
+    h.t_only(integ.y());
+    h.t_only(&[integ.t(), integ.proposed_step().unwrap_or(-1.0)]);
+    [h.t.0, h.s.0]
 }
 
-fn hashes() -> Vec<(&'static str, u64)> {
+fn hashes() -> Vec<(&'static str, [u64; 2])> {
     let tol = |rtol: f64, atol: f64| Tolerances { rtol, atol };
     let mut v = Vec::new();
     for (rtol, atol) in [(1e-10, 1e-12), (1e-5, 1e-8)] {
@@ -150,28 +198,47 @@ fn hashes() -> Vec<(&'static str, u64)> {
 fn explicit_rk_results_are_pinned_bit_for_bit() {
     let got = hashes();
     if std::env::var("PIN_PRINT").is_ok() {
-        for (n, h) in &got {
-            println!("{n}: {h:#018x}");
+        for (n, [t, s]) in &got {
+            println!("{n}: trajectory {t:#018x}, saved {s:#018x}");
         }
     }
-    let want: [u64; 12] = PINNED;
-    for ((name, h), w) in got.iter().zip(want) {
-        assert_eq!(*h, w, "{name}: {h:#018x} != pinned {w:#018x}");
+    assert_eq!(got.len(), PINNED_TRAJECTORY.len());
+    for (i, (name, [t, s])) in got.iter().enumerate() {
+        let (wt, ws) = (PINNED_TRAJECTORY[i], PINNED_SAVED[i]);
+        assert_eq!(*t, wt, "{name}: trajectory {t:#018x} != pinned {wt:#018x}");
+        assert_eq!(*s, ws, "{name}: saved states {s:#018x} != pinned {ws:#018x}");
     }
 }
 
-/// Recorded from the per-method implementations (order of [`hashes`]).
-const PINNED: [u64; 12] = [
-    0x927d465c4a33a9f6,
-    0x97e577bad0d99928,
-    0xa5b7f062ec160394,
-    0x6a29b50384074ecb,
-    0x686cdd5c70da1f6e,
-    0x66be9a7ec352a319,
-    0x67b3dc69179a9a22,
-    0xf06ff788315d50e1,
-    0xbad92e4e6519fdd3,
-    0x62be170f32937db0,
-    0x2b2905a9a4e45835,
-    0xa5f3b7145c3c803d,
+/// The trajectory part (order of [`hashes`]): split from the combined pins
+/// with the integrators unchanged.
+const PINNED_TRAJECTORY: [u64; 12] = [
+    0x55b1e004dd520873,
+    0xd5db8b0bde4db298,
+    0xb951a8742cd31c3a,
+    0x66402e9016a1908b,
+    0x709c6b0ca2b1045a,
+    0x2b207a49de43cae2,
+    0x8514307e70c1da12,
+    0x9c8b1a2c0d9f5e0e,
+    0x848224f5f941d99d,
+    0x248deac94b54cbb5,
+    0x9b321e1dc62e2311,
+    0xf7cdc635479f3824,
+];
+
+/// The saved states and restore messages (order of [`hashes`]).
+const PINNED_SAVED: [u64; 12] = [
+    0x4155dffc2576f928,
+    0xf10996b9e791232b,
+    0x2d511aea965ff54e,
+    0x0d1dcbd03ed43d1b,
+    0x6464099484fdccba,
+    0x26150a221947d103,
+    0x7515d0d124859428,
+    0xc5390975f8366800,
+    0xb10b153c76e0d373,
+    0xb548c2a0b552fbf5,
+    0xe432ba8c993e9eda,
+    0x523ad4f27a6d3e4d,
 ];

@@ -4,12 +4,18 @@
 //! messages of bad arguments and bad restores. The hashes were recorded
 //! before the integrators shared one state struct and one advancing method
 //! (src/integrators/state.rs); a change of any bit or message fails here.
+//! Each case has two hashes: the trajectory part (unchanged since the
+//! split, when it was recorded from the f64-vector saved states and checked
+//! against the combined pins) and the saved-state part (saved states as
+//! postcard bytes, restore messages), recorded anew when the saved states
+//! became serde-derived structs.
 //! `PIN_PRINT=1 cargo test --release --test integrators_pin -- --nocapture`
 //! prints the hashes.
-use super::{Duffing, Hash};
+use super::{Duffing, Hash, Split};
 use nalgebra::DMatrix;
 use rotating_plate::integrators::{
-    CachedExp, Dop853, Dopri5, Integrator, LinearAuto, Magnus4, OdeSystem, Radau5, Tolerances,
+    CachedExp, Dop853, Dopri5, Integrator, LinearAuto, Magnus4, OdeSystem, Radau5, SavedErk, SavedIntegrator,
+    Tolerances, MAX_SAVED_COUNT,
 };
 
 struct VanDerPol(f64);
@@ -92,9 +98,9 @@ impl OdeSystem for Spun {
     }
 }
 
-fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_end: f64) -> u64 {
-    let mut h = Hash::new();
-    let res = |h: &mut Hash, r: Result<(), rotating_plate::integrators::IntegrationError>| match r {
+fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_end: f64) -> [u64; 2] {
+    let mut h = Split::new();
+    let res = |h: &mut Split, r: Result<(), rotating_plate::integrators::IntegrationError>| match r {
         Ok(()) => h.u(1),
         Err(e) => h.s(&format!("{e:?}")),
     };
@@ -110,7 +116,7 @@ fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_e
     let s = integ.stats();
     h.s(&format!("{s:?}"));
     let saved = integ.save();
-    h.all(&saved);
+    h.saved(&saved);
     let mut obs = Vec::new();
     let r = integ.advance_observed(sys, 2.0 * t_end, 100_000, t_end + 0.013 * t_end, 0.0371 * t_end, &mut |t, y| {
         obs.push(t);
@@ -134,9 +140,10 @@ fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_e
     let before = integ.save();
     let r = integ.advance(sys, 3.0 * t_end, 3);
     res(&mut h, r);
-    h.all(&integ.save());
-    h.all(&before);
+    h.saved(&integ.save());
+    h.saved(&before);
     h.all(integ.y());
+    h.t_only(&[integ.t(), integ.proposed_step().unwrap_or(-1.0)]);
     // bad arguments
     let r = integ.advance(sys, f64::NAN, 10);
     res(&mut h, r);
@@ -147,35 +154,50 @@ fn exercise(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, y0: &[f64], t_e
     let r = integ.advance_observed(sys, f64::NAN, 10, 0.0, 1.0, &mut |_, _| {});
     res(&mut h, r);
     h.all(integ.y());
-    // restore errors
+    // restore errors: another dimension, non-finite t, negative h, a
+    // counter over the limit, another method
     let mut bad = before.clone();
-    bad.push(1.0);
-    h.s(&format!("{:?}", integ.restore(&bad)));
+    bad.step_mut().y.push(1.0);
+    h.saved_msg(&format!("{:?}", integ.restore(&bad)));
     let mut bad = before.clone();
-    bad[0] = f64::NAN;
-    h.s(&format!("{:?}", integ.restore(&bad)));
+    bad.step_mut().t = f64::NAN;
+    h.saved_msg(&format!("{:?}", integ.restore(&bad)));
     let mut bad = before.clone();
-    bad[1] = -3.0;
-    h.s(&format!("{:?}", integ.restore(&bad)));
+    bad.step_mut().h = -3.0;
+    h.saved_msg(&format!("{:?}", integ.restore(&bad)));
     let mut bad = before.clone();
-    let l = bad.len();
-    bad[l - 1] = 0.5;
-    h.s(&format!("{:?}", integ.restore(&bad)));
-    h.s(&format!("{:?}", integ.restore(&before[..3])));
-    h.all(&integ.save());
-    // tolerances change and reset to another dimension and back
+    bad.step_mut().stats.rhs_evaluations = MAX_SAVED_COUNT + 1;
+    h.saved_msg(&format!("{:?}", integ.restore(&bad)));
+    let other = match &before {
+        SavedIntegrator::Magnus4(s) => SavedIntegrator::Dopri5(SavedErk { step: s.clone(), err_old: 1.0 }),
+        s => SavedIntegrator::Magnus4(s.step().clone()),
+    };
+    h.saved_msg(&format!("{:?}", integ.restore(&other)));
+    h.saved(&integ.save());
+    // The trajectory part goes on from the rolled-back state `before`,
+    // restored, so that it does not depend on which spoiled states a format
+    // accepts (the f64-vector states before the serde-derived ones took
+    // some of them).
+    integ.restore(&before).unwrap();
+    continuation(integ, sys, t_end, &mut h.t);
+    [h.t.0, h.s.0]
+}
+
+/// A tolerance change, and on.
+fn continuation(integ: &mut dyn Integrator, sys: &mut dyn OdeSystem, t_end: f64, h: &mut Hash) {
     integ.set_tolerances(Tolerances { rtol: 1e-4, atol: 1e-7 });
-    let r = integ.advance(sys, 4.0 * t_end, 100_000);
-    res(&mut h, r);
+    match integ.advance(sys, 4.0 * t_end, 100_000) {
+        Ok(()) => h.u(1),
+        Err(e) => h.s(&format!("{e:?}")),
+    }
     h.all(integ.y());
     h.s(&format!("{:?}", integ.stats()));
-    h.0
 }
 
 #[test]
 fn every_integrator_is_bit_for_bit_as_recorded() {
     let tol = |rtol: f64, atol: f64| Tolerances { rtol, atol };
-    let mut v: Vec<(String, u64)> = Vec::new();
+    let mut v: Vec<(String, [u64; 2])> = Vec::new();
     for (rtol, atol) in [(1e-10, 1e-12), (1e-5, 1e-8)] {
         let mut r = Radau5::new(2, tol(rtol, atol));
         v.push((format!("radau5 duffing {rtol}"), exercise(&mut r, &mut Duffing, &[1.0, 0.0], 10.0)));
@@ -198,37 +220,72 @@ fn every_integrator_is_bit_for_bit_as_recorded() {
             v.push((format!("auto spun {ws} {rtol} switches {}", a.switches), hsh));
         }
     }
-    let got: String = v.iter().map(|(n, h)| format!("{n}: {h:#018x}\n")).collect();
+    let lines = |k: usize| -> String { v.iter().map(|(n, h)| format!("{n}: {:#018x}\n", h[k])).collect() };
+    let (trajectory, saved) = (lines(0), lines(1));
     if std::env::var_os("PIN_PRINT").is_some() {
-        print!("{got}");
+        print!("trajectory:\n{trajectory}saved:\n{saved}");
     }
-    for (g, e) in got.lines().zip(EXPECTED.lines()) {
-        assert_eq!(g, e, "integrator bits changed");
+    for (got, expected, what) in [
+        (&trajectory, EXPECTED_TRAJECTORY, "integrator results changed"),
+        (&saved, EXPECTED_SAVED, "saved states or restore messages changed"),
+    ] {
+        for (g, e) in got.lines().zip(expected.lines()) {
+            assert_eq!(g, e, "{what}");
+        }
+        assert_eq!(got.lines().count(), expected.lines().count(), "{what}");
     }
-    assert_eq!(got.lines().count(), EXPECTED.lines().count());
 }
 
-const EXPECTED: &str = "\
-radau5 duffing 0.0000000001: 0x82603cb0b81b446d
-radau5 vdp5 0.0000000001: 0x599354afff497c80
-radau5 vdp1000 0.0000000001: 0xdfc3e7ade79b0e5c
-dopri5 vdp 0.0000000001: 0x01f26d3601bdb4db
-dop853 duffing 0.0000000001: 0x69e75efbf5fc6001
-magnus spun 0.5 0.0000000001: 0x732aca3ee03e6ba1
-cexp spun 0.5 0.0000000001: 0x449ec7fe9856ed50
-auto spun 0.5 0.0000000001 switches 6: 0x4ff4ece29a52a374
-magnus spun 20 0.0000000001: 0x29afe6908b93160e
-cexp spun 20 0.0000000001: 0x4669789cb72f0074
-auto spun 20 0.0000000001 switches 6: 0x310d5c92283ec7e3
-radau5 duffing 0.00001: 0x35e7b539ba98a66e
-radau5 vdp5 0.00001: 0xaa00fac3f76976c1
-radau5 vdp1000 0.00001: 0x83b671eae731f49e
-dopri5 vdp 0.00001: 0x637ed0111c16b881
-dop853 duffing 0.00001: 0xe37615210111ecc4
-magnus spun 0.5 0.00001: 0xd720a801b0d10d10
-cexp spun 0.5 0.00001: 0x03c2f7362ea19c19
-auto spun 0.5 0.00001 switches 0: 0x0f7c79858ac47d05
-magnus spun 20 0.00001: 0x7cc8f7fc246ee322
-cexp spun 20 0.00001: 0x4ce4c1d28ea2d909
-auto spun 20 0.00001 switches 6: 0x48cd926b2db5ce80
+/// The trajectory part of [`EXPECTED`]: results, observed output,
+/// interpolation, statistics, rollbacks and the messages of bad arguments
+/// (split from it with the integrators unchanged).
+const EXPECTED_TRAJECTORY: &str = "\
+radau5 duffing 0.0000000001: 0x979305caadaec5c6
+radau5 vdp5 0.0000000001: 0x6875ef66d698c180
+radau5 vdp1000 0.0000000001: 0x4f4cd9714048e210
+dopri5 vdp 0.0000000001: 0x9f10be7c39c38a80
+dop853 duffing 0.0000000001: 0xd44bc30fabaa0f48
+magnus spun 0.5 0.0000000001: 0x011ef29fccd67f45
+cexp spun 0.5 0.0000000001: 0x50f9a77bd8cf2605
+auto spun 0.5 0.0000000001 switches 6: 0xbd03253faa4c09e4
+magnus spun 20 0.0000000001: 0x8003e690b7e01a7f
+cexp spun 20 0.0000000001: 0xc40b8ebd8443f64d
+auto spun 20 0.0000000001 switches 6: 0xc23a28323bdf8201
+radau5 duffing 0.00001: 0xee081ff14e9aa008
+radau5 vdp5 0.00001: 0xc96e58988f0b2850
+radau5 vdp1000 0.00001: 0x377c3a3303296116
+dopri5 vdp 0.00001: 0xc1048a7ba9ae1905
+dop853 duffing 0.00001: 0x073320f9d4e424c2
+magnus spun 0.5 0.00001: 0x856d1ea6eb5ef6c9
+cexp spun 0.5 0.00001: 0xb05feb61c9b20acf
+auto spun 0.5 0.00001 switches 0: 0x09a05a5fe6b2363e
+magnus spun 20 0.00001: 0x3f536b7940d23219
+cexp spun 20 0.00001: 0xfd9a0a0c6d58711e
+auto spun 20 0.00001 switches 6: 0x7c7a903a19b7a385
+";
+
+/// The saved-state part: saved states and the messages of refused restores.
+const EXPECTED_SAVED: &str = "\
+radau5 duffing 0.0000000001: 0x1e2fdfdc55b7003d
+radau5 vdp5 0.0000000001: 0xead716e7e9451c69
+radau5 vdp1000 0.0000000001: 0x45b1cd45a23b172f
+dopri5 vdp 0.0000000001: 0x699815c90a3db196
+dop853 duffing 0.0000000001: 0x6d3e31c8d8626577
+magnus spun 0.5 0.0000000001: 0x7d71193209f6ef27
+cexp spun 0.5 0.0000000001: 0x1d6b83427217c5d5
+auto spun 0.5 0.0000000001 switches 6: 0x8ca3db27f0d4c51b
+magnus spun 20 0.0000000001: 0xebc48ea9c41ab4f8
+cexp spun 20 0.0000000001: 0xb32adb0350dac9d0
+auto spun 20 0.0000000001 switches 6: 0x09f4fb9046b29831
+radau5 duffing 0.00001: 0x536358432bcd19ec
+radau5 vdp5 0.00001: 0x5deacf3cea5dfba8
+radau5 vdp1000 0.00001: 0x3857bd7766df9254
+dopri5 vdp 0.00001: 0xe39381da359e4056
+dop853 duffing 0.00001: 0xf62359fb34403b5c
+magnus spun 0.5 0.00001: 0x551e9e31dd3213dc
+cexp spun 0.5 0.00001: 0xf53a2f8a41d2abf6
+auto spun 0.5 0.00001 switches 0: 0xd53cee53d5048f22
+magnus spun 20 0.00001: 0x60b8303270e95f28
+cexp spun 20 0.00001: 0x72fba2c13237cb10
+auto spun 20 0.00001 switches 6: 0x0da3293e26624cf6
 ";
