@@ -56,6 +56,45 @@ pub enum PackError {
     Io(String),
 }
 
+/// Write an FMU archive to `out`: the description of `info`, the shared
+/// library at `lib` (read here), one resource file `(name, bytes)` and the
+/// documentation page. What `plate fmu` and `plate drive-fmu` share.
+pub(crate) fn pack_archive(
+    out: &std::path::Path,
+    info: &fmi2_layer::model::ModelInfo,
+    lib: Result<std::path::PathBuf, String>,
+    resource: (&str, Vec<u8>),
+    documentation_html: String,
+) -> Result<(), PackError> {
+    let xml = fmi2_layer::model_description::model_description_xml(info, fmi2_layer::LOG_CATEGORIES)
+        .map_err(PackError::Description)?;
+    let lib = lib.map_err(PackError::Io)?;
+    let so = std::fs::read(&lib).map_err(|e| PackError::Io(format!("cannot read {}: {e}", lib.display())))?;
+    fmi2_layer::archive::write_fmu(
+        out,
+        &fmi2_layer::archive::FmuFiles {
+            model_description: &xml,
+            model_identifier: &info.model_identifier,
+            library: &so,
+            resources: vec![(resource.0.to_string(), resource.1)],
+            documentation_html: Some(documentation_html),
+        },
+    )
+    .map_err(PackError::Io)
+}
+
+/// The text of the resource file `file` (`what` names it in the error) in
+/// the folder fmi2Instantiate was given.
+pub(crate) fn read_resource(
+    resources: &std::path::Path,
+    file: &str,
+    what: &str,
+) -> Result<(std::path::PathBuf, String), ModelError> {
+    let path = resources.join(file);
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("cannot read {what} {}: {e}", path.display()))?;
+    Ok((path, text))
+}
+
 /// Encode a model's FMU state (serde-derived, postcard). The FMI layer puts
 /// the bytes in its versioned, GUID-bound, checksummed envelope.
 pub(crate) fn encode_state<T: serde::Serialize>(state: &T) -> Vec<u8> {

@@ -359,9 +359,7 @@ impl FmuModel for DriveFmu {
     const MODEL_IDENTIFIER: &'static str = "DriveMotor";
 
     fn instantiate(resources: &Path) -> Result<Self, ModelError> {
-        let path = resources.join(PARAMS_FILE);
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| format!("cannot read the drive parameters {}: {e}", path.display()))?;
+        let (path, text) = crate::fmu::read_resource(resources, PARAMS_FILE, "the drive parameters")?;
         let p = DriveFmu::params_from_json(&text).map_err(|e| format!("{}: {e}", path.display()))?;
         DriveFmu::from_params(p)
     }

@@ -6,7 +6,7 @@
 use super::PARAMS_FILE;
 use crate::drive::DriveParams;
 use crate::fmu::PackError;
-use fmi2_layer::archive::{html_escape, variables_html_table, write_fmu, FmuFiles};
+use fmi2_layer::archive::{html_escape, variables_html_table};
 use fmi2_layer::model::ModelInfo;
 use fmi2_layer::model_description::model_description_xml;
 use fmi2_layer::LOG_CATEGORIES;
@@ -80,18 +80,11 @@ with the state unchanged.</li>
 /// Write the FMU archive for a parameter set to `out`.
 pub fn pack_fmu(p: &DriveParams, out: &Path) -> Result<(), PackError> {
     let info = packed_info(p)?;
-    let xml = model_description_xml(&info, LOG_CATEGORIES).map_err(PackError::Description)?;
-    let lib = find_library().map_err(PackError::Io)?;
-    let so = std::fs::read(&lib).map_err(|e| PackError::Io(format!("cannot read {}: {e}", lib.display())))?;
-    write_fmu(
+    crate::fmu::pack_archive(
         out,
-        &FmuFiles {
-            model_description: &xml,
-            model_identifier: &info.model_identifier,
-            library: &so,
-            resources: vec![(PARAMS_FILE.to_string(), params_json(p).into_bytes())],
-            documentation_html: Some(documentation_html(p, &info)),
-        },
+        &info,
+        find_library(),
+        (PARAMS_FILE, params_json(p).into_bytes()),
+        documentation_html(p, &info),
     )
-    .map_err(PackError::Io)
 }

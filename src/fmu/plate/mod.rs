@@ -520,9 +520,7 @@ impl FmuModel for PlateFmu {
     const MODEL_IDENTIFIER: &'static str = "RotatingPlate";
 
     fn instantiate(resources: &Path) -> Result<Self, ModelError> {
-        let path = resources.join(CONFIG_FILE);
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| format!("cannot read the configuration {}: {e}", path.display()))?;
+        let (path, text) = crate::fmu::read_resource(resources, CONFIG_FILE, "the configuration")?;
         let cfg = Config::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))?;
         PlateFmu::from_config(cfg)
     }

@@ -6,7 +6,7 @@
 use super::CONFIG_FILE;
 use crate::config::Config;
 use crate::fmu::PackError;
-use fmi2_layer::archive::{html_escape, variables_html_table, write_fmu, FmuFiles};
+use fmi2_layer::archive::{html_escape, variables_html_table};
 use fmi2_layer::model::ModelInfo;
 use fmi2_layer::model_description::model_description_xml;
 use fmi2_layer::LOG_CATEGORIES;
@@ -86,18 +86,11 @@ algebraic loop.</li>
 /// Write the FMU archive for a configuration to `out`.
 pub fn pack_fmu(cfg: &Config, out: &Path) -> Result<(), PackError> {
     let info = packed_info(cfg)?;
-    let xml = model_description_xml(&info, LOG_CATEGORIES).map_err(PackError::Description)?;
-    let lib = find_library().map_err(PackError::Io)?;
-    let so = std::fs::read(&lib).map_err(|e| PackError::Io(format!("cannot read {}: {e}", lib.display())))?;
-    write_fmu(
+    crate::fmu::pack_archive(
         out,
-        &FmuFiles {
-            model_description: &xml,
-            model_identifier: &info.model_identifier,
-            library: &so,
-            resources: vec![(CONFIG_FILE.to_string(), cfg.to_json().into_bytes())],
-            documentation_html: Some(documentation_html(cfg, &info)),
-        },
+        &info,
+        find_library(),
+        (CONFIG_FILE, cfg.to_json().into_bytes()),
+        documentation_html(cfg, &info),
     )
-    .map_err(PackError::Io)
 }
