@@ -29,9 +29,6 @@ use std::ops::Range;
 /// coefficients only, in the order the sum is formed.
 pub(crate) type Row = &'static [(usize, f64)];
 
-/// The final step of a call may be stretched by this factor to land on t_end.
-const STRETCH: f64 = 1.01;
-
 /// An embedded explicit Runge–Kutta pair with a continuous extension. Stage
 /// 0 is `f(t, y)`; stages `1..FSAL` are those of the step, stage `FSAL` is
 /// `f(t + h, y_1)` (first stage of the next step), stages in `DENSE` are the
@@ -288,15 +285,7 @@ impl<M: RkTableau> ExplicitRk<M> {
         let mut rejected = false;
         let mut n_steps = 0u64;
         loop {
-            if n_steps >= max_steps {
-                return Err(IntegrationError::TooManySteps { t_reached: self.state.t, max_steps });
-            }
-            let remaining = t_end - self.state.t;
-            let last = STRETCH * self.state.h >= remaining;
-            let (h, t_new) = if last { (remaining, t_end) } else { (self.state.h, self.state.t + self.state.h) };
-            if !last && step_too_small(self.state.t, h) {
-                return Err(IntegrationError::StepSizeTooSmall { t: self.state.t, h });
-            }
+            let (h, t_new, last) = self.state.next_step(t_end, n_steps, max_steps)?;
             let err = self.trial_step(sys, h, t_new)?;
             n_steps += 1;
             if err <= 1.0 {

@@ -87,8 +87,6 @@ const FAC_MAX: f64 = 8.0;
 /// Jacobian is kept), to reuse the factorisation.
 const QUOT1: f64 = 1.0;
 const QUOT2: f64 = 1.2;
-/// The final step of a call may be stretched by this factor to land on t_end.
-const STRETCH: f64 = 1.01;
 /// Extrapolating the collocation polynomial further than this many previous
 /// step lengths is not trusted: zero starting values instead.
 const MAX_EXTRAPOLATION: f64 = 8.0;
@@ -658,15 +656,7 @@ impl Radau5 {
         let mut caljac = false;
         let mut n_steps = 0u64;
         loop {
-            if n_steps >= max_steps {
-                return Err(IntegrationError::TooManySteps { t_reached: self.state.t, max_steps });
-            }
-            let remaining = t_end - self.state.t;
-            let last = STRETCH * self.state.h >= remaining;
-            let (h, t_new) = if last { (remaining, t_end) } else { (self.state.h, self.state.t + self.state.h) };
-            if !last && step_too_small(self.state.t, h) {
-                return Err(IntegrationError::StepSizeTooSmall { t: self.state.t, h });
-            }
+            let (h, t_new, last) = self.state.next_step(t_end, n_steps, max_steps)?;
             if self.hist.need_jac {
                 self.compute_jacobian(sys)?;
                 caljac = true;

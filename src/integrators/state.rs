@@ -37,7 +37,32 @@ pub struct StepState {
     saved_y: Vec<f64>,
 }
 
+/// The final step of a call may be stretched by this factor to land on t_end.
+const STRETCH: f64 = 1.01;
+
 impl StepState {
+    /// The next step of an adaptive call towards `t_end`, after `n_steps`
+    /// of at most `max_steps`: `(h, t_new, last)`, where the last step takes
+    /// the remaining interval when the proposal comes within [`STRETCH`] of
+    /// it. Errors: too many steps, or a proposal below the round-off limit.
+    pub(crate) fn next_step(
+        &self,
+        t_end: f64,
+        n_steps: u64,
+        max_steps: u64,
+    ) -> Result<(f64, f64, bool), IntegrationError> {
+        if n_steps >= max_steps {
+            return Err(IntegrationError::TooManySteps { t_reached: self.t, max_steps });
+        }
+        let remaining = t_end - self.t;
+        let last = STRETCH * self.h >= remaining;
+        let (h, t_new) = if last { (remaining, t_end) } else { (self.h, self.t + self.h) };
+        if !last && super::rk_common::step_too_small(self.t, h) {
+            return Err(IntegrationError::StepSizeTooSmall { t: self.t, h });
+        }
+        Ok((h, t_new, last))
+    }
+
     /// State of dimension `dim` at t = 0, y = 0, no step proposal, zero
     /// counters. Allocates y and its rollback copy; nothing else does.
     pub fn new(dim: usize, tol: Tolerances) -> Self {
