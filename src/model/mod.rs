@@ -21,6 +21,7 @@
 
 pub mod assembly;
 pub mod bounds;
+mod matvec;
 mod modes;
 pub mod nominals;
 mod ode;
@@ -38,6 +39,7 @@ pub use torque_hub::{HubSolve, TorqueSystem};
 
 use crate::config::{Config, Level};
 use crate::cost::{self, stage, Progress};
+use matvec::MatVec;
 use nalgebra::{DMatrix, DVector, DVectorView, DVectorViewMut};
 
 /// Labels of the modal coordinates of a configuration, without assembling
@@ -64,15 +66,15 @@ pub struct Plate {
     pub nd: usize,
     /// Blocks over the dynamic dofs.
     md: DMatrix<f64>,
-    minv: DMatrix<f64>,
-    gd: DMatrix<f64>,
-    cd: DMatrix<f64>,
+    minv: MatVec,
+    gd: MatVec,
+    cd: MatVec,
     fcd: DVector<f64>,
     fed: DVector<f64>,
     /// Linear stiffness over the dynamic dofs (K_b, or blockdiag(K_b, K_mm)).
-    kd: DMatrix<f64>,
+    kd: MatVec,
     /// Rayleigh damping α M + β K (dynamic dofs).
-    damp: DMatrix<f64>,
+    damp: MatVec,
     has_damping: bool,
     /// M⁻¹-scaled blocks of the linear levels (for exponential integrators).
     lin: Option<LinearBlocks>,
@@ -248,24 +250,24 @@ impl Plate {
             cfg: cfg.clone(),
             level,
             nd,
-            gd: block(&asm.g),
-            cd: block(&asm.c),
+            gd: MatVec::new(block(&asm.g)),
+            cd: MatVec::new(block(&asm.c)),
             fcd: asm.fc.rows(0, nd).into_owned(),
             fed: asm.fe.rows(0, nd).into_owned(),
-            damp: DMatrix::zeros(nd, nd),
+            damp: MatVec::new(DMatrix::zeros(nd, nd)),
             has_damping: false,
             lin: None,
             red: None,
             fpairs: None,
             quad: None,
             md,
-            minv,
-            kd,
+            minv: MatVec::new(minv),
+            kd: MatVec::new(kd),
             asm,
         };
         if matches!(level, Level::Linear | Level::Stiffened | Level::Full) && nd > 0 {
-            let mi = &p.minv;
-            let (mut c, mut e) = (p.cd.clone(), p.gd.clone());
+            let mi: &DMatrix<f64> = &p.minv;
+            let (mut c, mut e) = ((*p.cd).clone(), (*p.gd).clone());
             if level == Level::Stiffened {
                 c += &p.asm.kgc;
                 e += &p.asm.kge;
@@ -395,11 +397,8 @@ impl Plate {
         self.cfg.damping.alpha = alpha;
         self.cfg.damping.beta = beta;
         self.has_damping = alpha != 0.0 || beta != 0.0;
-        for i in 0..self.nd {
-            for j in 0..self.nd {
-                self.damp[(i, j)] = alpha * self.md[(i, j)] + beta * self.kd[(i, j)];
-            }
-        }
+        self.damp =
+            MatVec::new(DMatrix::from_fn(self.nd, self.nd, |i, j| alpha * self.md[(i, j)] + beta * self.kd[(i, j)]));
         progress.add(stage::damping(sizes));
         if let Some(l) = self.lin.as_mut() {
             l.d = mul_progress(&self.minv, &self.damp, sizes, progress);
@@ -411,8 +410,8 @@ impl Plate {
     /// [`cost::Estimate::retained_bytes`] estimates.
     pub fn heap_bytes(&self) -> usize {
         use assembly::{mat_bytes, vec_bytes};
-        let mats = [&self.md, &self.minv, &self.gd, &self.cd, &self.kd, &self.damp];
-        let mut b = self.asm.heap_bytes() + mats.iter().map(|m| mat_bytes(m)).sum::<usize>();
+        let ops = [&self.minv, &self.gd, &self.cd, &self.kd, &self.damp];
+        let mut b = self.asm.heap_bytes() + mat_bytes(&self.md) + ops.iter().map(|m| m.heap_bytes()).sum::<usize>();
         b += vec_bytes(&self.fcd) + vec_bytes(&self.fed);
         if let Some(l) = &self.lin {
             b += [&l.k, &l.c, &l.e, &l.g, &l.d].iter().map(|m| mat_bytes(m)).sum::<usize>();
@@ -422,13 +421,16 @@ impl Plate {
             b += mat_bytes(&r.c) + mat_bytes(&r.g) + mat_bytes(&r.k2) + vec_bytes(&r.fc) + vec_bytes(&r.fe);
         }
         if let Some(q) = &self.quad {
-            b += mat_bytes(&q.r) + mat_bytes(&q.s) + q.pairs.len() * std::mem::size_of::<(usize, usize)>();
+            b += q.r.heap_bytes() + q.s.heap_bytes() + q.pairs.len() * std::mem::size_of::<(usize, usize)>();
             if let Some(rd) = &q.condensed {
-                b += mat_bytes(&rd.h) + vec_bytes(&rd.bc) + vec_bytes(&rd.be);
+                b += rd.h.heap_bytes() + vec_bytes(&rd.bc) + vec_bytes(&rd.be);
             }
         }
         if let Some(f) = &self.fpairs {
-            b += mat_bytes(&f.r) + mat_bytes(&f.g) + f.pairs.len() * std::mem::size_of::<(usize, usize)>();
+            b += f.r.heap_bytes()
+                + f.g.heap_bytes()
+                + f.kmm.heap_bytes()
+                + f.pairs.len() * std::mem::size_of::<(usize, usize)>();
         }
         b
     }
@@ -670,19 +672,19 @@ impl Plate {
             f.fill(0.0);
             f.rows_mut(0, n3).gemv(-1.0, &self.asm.kb, &qv.rows(0, n3), 0.0);
         } else {
-            f.gemv(-1.0, &self.kd, &qv, 0.0);
+            self.kd.gemv(f.as_mut_slice(), -1.0, q, 0.0);
         }
-        f.gemv(-w2, &self.cd, &qv, 1.0);
+        self.cd.gemv(f.as_mut_slice(), -w2, q, 1.0);
         f.axpy(-w2, &self.fcd, 1.0);
         if omega_dot != 0.0 {
             f.axpy(-omega_dot, &self.fed, 1.0);
-            f.gemv(-omega_dot, &self.gd, &qv, 1.0);
+            self.gd.gemv(f.as_mut_slice(), -omega_dot, q, 1.0);
         }
         if omega != 0.0 {
-            f.gemv(-2.0 * omega, &self.gd, &qdv, 1.0);
+            self.gd.gemv(f.as_mut_slice(), -2.0 * omega, qd, 1.0);
         }
         if self.has_damping {
-            f.gemv(-1.0, &self.damp, &qdv, 1.0);
+            self.damp.gemv(f.as_mut_slice(), -1.0, qd, 1.0);
         }
         match self.level {
             Level::Rigid | Level::Linear => {}
@@ -723,7 +725,7 @@ impl Plate {
                 s.force.rows_mut(0, n3).axpy(-1.0, &s.f3, 1.0);
             }
         }
-        DVectorViewMut::from_slice(qdd, nd).gemv(1.0, &self.minv, &s.force, 0.0);
+        self.minv.gemv(qdd, 1.0, s.force.as_slice(), 0.0);
     }
 }
 

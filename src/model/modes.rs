@@ -131,7 +131,7 @@ impl Plate {
         let nd = self.nd;
         let k = self.tangent_stiffness(w);
         let k = (&k + k.transpose()) * 0.5;
-        let gy = &self.gd * (2.0 * w);
+        let gy = &*self.gd * (2.0 * w);
         let gnorm = gy.amax();
         let mnorm = self.md.amax();
         let mut out = Frequencies { omega: w, frequencies: vec![], squared: vec![], growth: vec![], labels: vec![] };

@@ -37,7 +37,7 @@ impl Plate {
         let n3 = self.asm.n3.min(nd);
         let mut load = self.fcd.clone() * scales.omega.powi(2);
         load.axpy(scales.omega_dot, &self.fed, 1.0);
-        let qs = match self.kd.clone().cholesky() {
+        let qs = match (*self.kd).clone().cholesky() {
             Some(ch) => ch.solve(&load),
             None => nalgebra::DVector::zeros(nd),
         };

@@ -384,7 +384,7 @@ impl Plate {
                 }
                 s.qa[n3 + np] = w2;
                 s.qa[n3 + np + 1] = omega_dot;
-                s.pt.gemv(1.0, &qd.condensed.as_ref().unwrap().h, &s.pc, 0.0);
+                qd.condensed.as_ref().unwrap().h.gemv(s.pt.as_mut_slice(), 1.0, s.pc.as_slice(), 0.0);
                 let k2 = &self.red.as_ref().unwrap().k2;
                 let (x, y) = (w2, omega_dot);
                 0.5 * (k2[(0, 0)] * x * x + 2.0 * k2[(0, 1)] * x * y + k2[(1, 1)] * y * y) + 0.5 * s.pc.dot(&s.pt)

@@ -2,6 +2,7 @@
 //! operators on the pair products of the transverse coordinates
 //! (docs/model.md §4): built once where cheaper than the point evaluation.
 
+use super::matvec::{block_order, MatVec};
 use super::{Plate, Scratch};
 use crate::cost::{self, stage, Progress};
 use nalgebra::{DMatrix, DVector};
@@ -29,8 +30,8 @@ pub(crate) fn quadratic_pays(n3: usize, nm: usize, nq: usize) -> bool {
 #[derive(Clone, Debug)]
 pub(crate) struct Quadratic {
     pub(super) pairs: Vec<(usize, usize)>,
-    pub(super) r: DMatrix<f64>,
-    pub(super) s: DMatrix<f64>,
+    pub(super) r: MatVec,
+    pub(super) s: MatVec,
     /// The whole membrane on the pairs, where [`condensed_pays`].
     pub(super) condensed: Option<Condensed>,
 }
@@ -47,7 +48,7 @@ pub(crate) struct Quadratic {
 /// ½ q_m0ᵀ K_mm q_m0 with q_m0 = ω² a_c + ω̇ a_e (the cross terms cancel).
 #[derive(Clone, Debug)]
 pub(crate) struct Condensed {
-    pub(super) h: DMatrix<f64>,
+    pub(super) h: MatVec,
     pub(super) bc: DVector<f64>,
     pub(super) be: DVector<f64>,
 }
@@ -158,18 +159,25 @@ impl Quadratic {
         }
         let chol = a.kmm_chol.as_ref()?;
         let reduce = condensed_pays(n3, nm, nq);
-        let (pairs, r, g) = pair_tables(p, reduce, sizes, progress);
+        let (mut pairs, mut r, g) = pair_tables(p, reduce, sizes, progress);
         let mut sm = r.clone();
         chol.solve_mut(&mut sm);
         progress.add(stage::quad_solve(sizes));
         let condensed = g.map(|mut h| {
             // H = G − rᵀ S, symmetric in exact arithmetic (G and rᵀK⁻¹r are): kept so
             h.gemm_tr(-1.0, &r, &sm, 1.0);
-            let h = symmetrised(h);
+            let mut h = symmetrised(h);
+            // the pairs reordered so that H is block diagonal (the symmetry
+            // classes of the mode pairs, where the plate has symmetries)
+            let order = block_order(&h);
+            h = h.select_rows(&order).select_columns(&order);
+            r = r.select_columns(&order);
+            sm = sm.select_columns(&order);
+            pairs = order.iter().map(|&k| pairs[k]).collect();
             progress.add(stage::quad_reduce(sizes));
-            Condensed { h, bc: r.tr_mul(&a.a_c), be: r.tr_mul(&a.a_e) }
+            Condensed { h: MatVec::new(h), bc: r.tr_mul(&a.a_c), be: r.tr_mul(&a.a_e) }
         });
-        Some(Quadratic { pairs, r, s: sm, condensed })
+        Some(Quadratic { pairs, r: MatVec::new(r), s: MatVec::new(sm), condensed })
     }
 }
 
@@ -184,8 +192,10 @@ impl Quadratic {
 #[derive(Clone, Debug)]
 pub(crate) struct FullPairs {
     pub(super) pairs: Vec<(usize, usize)>,
-    pub(super) r: DMatrix<f64>,
-    pub(super) g: DMatrix<f64>,
+    pub(super) r: MatVec,
+    pub(super) g: MatVec,
+    /// K_mm, for its products in the step loop.
+    pub(super) kmm: MatVec,
 }
 
 /// Whether the full level uses [`FullPairs`] for n3 transverse and nm
@@ -211,7 +221,8 @@ impl FullPairs {
         let (pairs, r, g) = pair_tables(p, true, sizes, progress);
         let g = symmetrised(g?);
         progress.add(stage::quad_reduce(sizes));
-        Some(FullPairs { pairs, r, g })
+        let kmm = MatVec::new(a.kmm.clone()?);
+        Some(FullPairs { pairs, r: MatVec::new(r), g: MatVec::new(g), kmm })
     }
 }
 
@@ -229,16 +240,16 @@ impl Plate {
         pair_products(&qd.pairs, q3, s);
         if let Some(rd) = &qd.condensed {
             // T = H c + ω² b_c + ω̇ b_e: the whole membrane on the pairs
-            s.pt.gemv(1.0, &rd.h, &s.pc, 0.0);
+            rd.h.gemv(s.pt.as_mut_slice(), 1.0, s.pc.as_slice(), 0.0);
             s.pt.axpy(omega * omega, &rd.bc, 1.0);
             s.pt.axpy(omega_dot, &rd.be, 1.0);
             s.f3.fill(0.0);
         } else {
             // q_m = −S c + ω² a_c + ω̇ a_e
-            s.qm.gemv(-1.0, &qd.s, &s.pc, 0.0);
+            qd.s.gemv(s.qm.as_mut_slice(), -1.0, s.pc.as_slice(), 0.0);
             s.qm.axpy(omega * omega, &self.asm.a_c, 1.0);
             s.qm.axpy(omega_dot, &self.asm.a_e, 1.0);
-            s.pt.gemv_tr(1.0, &qd.r, &s.qm, 0.0);
+            qd.r.gemv_tr(s.pt.as_mut_slice(), 1.0, s.qm.as_slice(), 0.0);
             // the part of N from ε_nl alone, at the points (transverse tables only)
             self.slopes(q3, s);
             Self::nonlinear_strain(s);
@@ -256,10 +267,10 @@ impl Plate {
     pub(super) fn full_pairs_membrane_force(&self, fp: &FullPairs, q3: &[f64], qm: &[f64], s: &mut Scratch) {
         pair_products(&fp.pairs, q3, s);
         s.qm.copy_from_slice(qm);
-        s.fm.gemv(1.0, self.asm.kmm.as_ref().unwrap(), &s.qm, 0.0);
-        s.fm.gemv(1.0, &fp.r, &s.pc, 1.0);
-        s.pt.gemv_tr(1.0, &fp.r, &s.qm, 0.0);
-        s.pt.gemv(1.0, &fp.g, &s.pc, 1.0);
+        fp.kmm.gemv(s.fm.as_mut_slice(), 1.0, s.qm.as_slice(), 0.0);
+        fp.r.gemv(s.fm.as_mut_slice(), 1.0, s.pc.as_slice(), 1.0);
+        fp.r.gemv_tr(s.pt.as_mut_slice(), 1.0, s.qm.as_slice(), 0.0);
+        fp.g.gemv(s.pt.as_mut_slice(), 1.0, s.pc.as_slice(), 1.0);
         s.f3.fill(0.0);
         scatter_pair_forces(&fp.pairs, q3, s);
     }

@@ -614,3 +614,74 @@ fn accel_tangent_is_the_difference_of_accel() {
     assert!(!p.accel_tangent(&z, &z, 1.0, 0.0, (&z, &z, 1.0, 0.0), &mut out));
     assert_eq!(out, vec![7.0; p.nd]);
 }
+
+/// The model's operators skip the zeros of the plate's symmetries (the
+/// paper plate: M⁻¹, K, C diagonal, H block diagonal over the pairs'
+/// symmetry classes; at the level full also K_mm, r and G) and the step
+/// loop's q̈ equals the dense products' to round-off, at both levels and on
+/// a plate with a different symmetry (CFFF, one axis of symmetry).
+#[test]
+fn sparse_operators_equal_dense_products() {
+    for json in [
+        r#"{"level":"nonlinear"}"#,
+        r#"{"level":"nonlinear","boundary":"cfff","modes":{"transverse":[3,3]},"hub":{"R":0.1,"theta":0.5},"plate":{"h":0.002},"damping":{"alpha":2.0,"beta":1e-5}}"#,
+        r#"{"level":"full"}"#,
+        r#"{"level":"full","boundary":"cfff","modes":{"transverse":[3,2],"inplane":[4,3]},"hub":{"R":0.1},"plate":{"h":0.002},"damping":{"beta":1e-6}}"#,
+    ] {
+        let cfg = Config::from_json(json).unwrap();
+        let fast = Plate::new(&cfg);
+        let mut slow = fast.clone();
+        for m in [&mut slow.minv, &mut slow.gd, &mut slow.cd, &mut slow.kd, &mut slow.damp] {
+            *m = m.dense_form();
+        }
+        let paper = cfg.boundary == Boundary::Ssss;
+        assert!(!paper || (fast.minv.is_sparse() && fast.kd.is_sparse()), "{json}: M⁻¹ and K dense");
+        if paper && fast.level == Level::Nonlinear {
+            let n = fast.nd;
+            assert_eq!(
+                (fast.minv.stored(), fast.kd.stored(), fast.cd.stored()),
+                (n, n, n),
+                "{json}: M⁻¹, K, C not diagonal"
+            );
+        }
+        if let Some(q) = slow.quad.as_mut() {
+            let h = &mut q.condensed.as_mut().unwrap().h;
+            let blocks = h.blocks().map_or(0, |b| b.len());
+            assert!(
+                h.is_sparse() && (!paper || blocks >= 4),
+                "{json}: H dense or not block diagonal ({blocks} blocks)"
+            );
+            assert!(!paper || h.stored() * 10 < h.len() * 3, "{json}: H stores {} of {}", h.stored(), h.len());
+            *h = h.dense_form();
+        }
+        if let Some(f) = slow.fpairs.as_mut() {
+            // the products of one evaluation at the level full (K_b dense, K_mm through the pairs)
+            let ops = [&fast.cd, &fast.gd, &fast.gd, &fast.minv, &f.kmm, &f.r, &f.r, &f.g];
+            let kb = fast.asm.kb.len();
+            let (stored, dense) = ops.iter().fold((kb, kb), |(s, d), m| (s + m.stored(), d + m.len()));
+            assert!(!paper || stored * 20 < dense, "{json}: the products touch {stored} of {dense} entries");
+            for m in [&mut f.r, &mut f.g, &mut f.kmm] {
+                *m = m.dense_form();
+            }
+        }
+        let (n, n3) = (fast.nd, fast.asm.n3);
+        let (mut sf, mut ss) = (fast.scratch(), slow.scratch());
+        let mut rnd = uniform(11);
+        for trial in 0..4 {
+            let amp = cfg.plate.h * [0.01, 0.3, 1.0, 5.0][trial];
+            let q: Vec<f64> = (0..n)
+                .map(|i| if i < n3 { amp * rnd() / (1.0 + i as f64) } else { amp * amp * rnd() / cfg.plate.a })
+                .collect();
+            let qd: Vec<f64> = (0..n).map(|i| 300.0 * q[i].abs() * rnd()).collect();
+            let (w, wd) = (40.0 * rnd(), 50.0 * rnd());
+            let (mut af, mut asl) = (vec![0.0; n], vec![0.0; n]);
+            fast.accel(&q, &qd, w, wd, &mut sf, &mut af);
+            slow.accel(&q, &qd, w, wd, &mut ss, &mut asl);
+            for (what, rows) in [("transverse", 0..n3), ("in-plane", n3..n)] {
+                let scale = asl[rows.clone()].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let d = rows.clone().fold(0.0f64, |m, i| m.max((af[i] - asl[i]).abs()));
+                assert!(d <= 1e-12 * scale, "{json} trial {trial} {what} q̈: max diff {d:e} of {scale:e}");
+            }
+        }
+    }
+}
