@@ -214,31 +214,31 @@ fn explicit_rk_results_are_pinned_bit_for_bit() {
 /// with the integrators unchanged.
 const PINNED_TRAJECTORY: [u64; 12] = [
     0x55b1e004dd520873,
-    0xd5db8b0bde4db298,
+    0xf70996ed27140309,
     0xb951a8742cd31c3a,
-    0x66402e9016a1908b,
+    0x832bc7247074eb52,
     0x709c6b0ca2b1045a,
-    0x2b207a49de43cae2,
+    0x51a2c778efb875e3,
     0x8514307e70c1da12,
-    0x9c8b1a2c0d9f5e0e,
+    0x3095075b90269b7d,
     0x848224f5f941d99d,
-    0x248deac94b54cbb5,
+    0xdfd09b829252f5dc,
     0x9b321e1dc62e2311,
-    0xf7cdc635479f3824,
+    0xfc68d196cca9ae55,
 ];
 
 /// The saved states and restore messages (order of [`hashes`]).
 const PINNED_SAVED: [u64; 12] = [
     0x4155dffc2576f928,
-    0xf10996b9e791232b,
+    0xef61f801cbd59446,
     0x2d511aea965ff54e,
-    0x0d1dcbd03ed43d1b,
+    0xa7ded77ba2aea015,
     0x6464099484fdccba,
-    0x26150a221947d103,
+    0x66cbc81beab9e3c1,
     0x7515d0d124859428,
-    0xc5390975f8366800,
+    0xe20cab60b5b11413,
     0xb10b153c76e0d373,
-    0xb548c2a0b552fbf5,
+    0x13fc37259aecf739,
     0xe432ba8c993e9eda,
-    0x523ad4f27a6d3e4d,
+    0x463a1ff885456673,
 ];

@@ -262,8 +262,11 @@ impl RkTableau for Dp853 {
     const DENSE_VECTORS: usize = 8;
 
     fn controller() -> Controller {
-        // Hairer's DOP853 defaults: β = 0, factors in [0.333, 6]
-        Controller { alpha: 1.0 / 8.0, beta: 0.0, fac_min: 0.333, fac_max: 6.0 }
+        // Hairer's factors in [0.333, 6] with his stabilised (PI) control,
+        // β = 0.04 (an option of his code, whose default is 0): the plate's
+        // fast modes hold the step near the stability limit, where β = 0
+        // rejects a large share of the steps (scripts/bench_nonlinear.py)
+        Controller { fac_min: 0.333, fac_max: 6.0, ..Controller::new(8.0, 0.04) }
     }
 
     fn c(i: usize) -> f64 {

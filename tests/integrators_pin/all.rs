@@ -244,24 +244,24 @@ radau5 duffing 0.0000000001: 0x979305caadaec5c6
 radau5 vdp5 0.0000000001: 0x6875ef66d698c180
 radau5 vdp1000 0.0000000001: 0x4f4cd9714048e210
 dopri5 vdp 0.0000000001: 0x9f10be7c39c38a80
-dop853 duffing 0.0000000001: 0xd44bc30fabaa0f48
+dop853 duffing 0.0000000001: 0x9189d1a84684afc3
 magnus spun 0.5 0.0000000001: 0x011ef29fccd67f45
 cexp spun 0.5 0.0000000001: 0x50f9a77bd8cf2605
-auto spun 0.5 0.0000000001 switches 6: 0xbd03253faa4c09e4
+auto spun 0.5 0.0000000001 switches 6: 0x15750fe531659832
 magnus spun 20 0.0000000001: 0x8003e690b7e01a7f
 cexp spun 20 0.0000000001: 0xc40b8ebd8443f64d
-auto spun 20 0.0000000001 switches 6: 0xc23a28323bdf8201
+auto spun 20 0.0000000001 switches 6: 0x3539c1063ae9c2e6
 radau5 duffing 0.00001: 0xee081ff14e9aa008
 radau5 vdp5 0.00001: 0xc96e58988f0b2850
 radau5 vdp1000 0.00001: 0x377c3a3303296116
 dopri5 vdp 0.00001: 0xc1048a7ba9ae1905
-dop853 duffing 0.00001: 0x073320f9d4e424c2
+dop853 duffing 0.00001: 0x042af66e2fa57766
 magnus spun 0.5 0.00001: 0x856d1ea6eb5ef6c9
 cexp spun 0.5 0.00001: 0xb05feb61c9b20acf
-auto spun 0.5 0.00001 switches 0: 0x09a05a5fe6b2363e
+auto spun 0.5 0.00001 switches 0: 0xd4aac39980cb2fed
 magnus spun 20 0.00001: 0x3f536b7940d23219
 cexp spun 20 0.00001: 0xfd9a0a0c6d58711e
-auto spun 20 0.00001 switches 6: 0x7c7a903a19b7a385
+auto spun 20 0.00001 switches 6: 0xda18b9801ad27934
 ";
 
 /// The saved-state part: saved states and the messages of refused restores.
@@ -270,22 +270,22 @@ radau5 duffing 0.0000000001: 0x1e2fdfdc55b7003d
 radau5 vdp5 0.0000000001: 0xead716e7e9451c69
 radau5 vdp1000 0.0000000001: 0x45b1cd45a23b172f
 dopri5 vdp 0.0000000001: 0x699815c90a3db196
-dop853 duffing 0.0000000001: 0x6d3e31c8d8626577
+dop853 duffing 0.0000000001: 0xf361304cb77ba07a
 magnus spun 0.5 0.0000000001: 0x7d71193209f6ef27
 cexp spun 0.5 0.0000000001: 0x1d6b83427217c5d5
-auto spun 0.5 0.0000000001 switches 6: 0x8ca3db27f0d4c51b
+auto spun 0.5 0.0000000001 switches 6: 0x2e53ba04bcdaeab7
 magnus spun 20 0.0000000001: 0xebc48ea9c41ab4f8
 cexp spun 20 0.0000000001: 0xb32adb0350dac9d0
-auto spun 20 0.0000000001 switches 6: 0x09f4fb9046b29831
+auto spun 20 0.0000000001 switches 6: 0x3b9b1e2223e67e98
 radau5 duffing 0.00001: 0x536358432bcd19ec
 radau5 vdp5 0.00001: 0x5deacf3cea5dfba8
 radau5 vdp1000 0.00001: 0x3857bd7766df9254
 dopri5 vdp 0.00001: 0xe39381da359e4056
-dop853 duffing 0.00001: 0xf62359fb34403b5c
+dop853 duffing 0.00001: 0x8336fa8b6238d76f
 magnus spun 0.5 0.00001: 0x551e9e31dd3213dc
 cexp spun 0.5 0.00001: 0xf53a2f8a41d2abf6
 auto spun 0.5 0.00001 switches 0: 0xd53cee53d5048f22
 magnus spun 20 0.00001: 0x60b8303270e95f28
 cexp spun 20 0.00001: 0x72fba2c13237cb10
-auto spun 20 0.00001 switches 6: 0x0da3293e26624cf6
+auto spun 20 0.00001 switches 6: 0x217eebe7d0b5cc4d
 ";
