@@ -48,10 +48,12 @@ enum Form {
     Csr(Csr),
 }
 
-/// Compressed sparse rows: the entries of row i are `col[start[i]..start[i+1]]`
-/// with values `val[..]` at the same positions.
+/// Compressed sparse rows, the empty rows left out: the entries of row
+/// `row[k]` are `col[start[k]..start[k+1]]` with values `val[..]` at the
+/// same positions.
 #[derive(Clone, Debug)]
 struct Csr {
+    row: Vec<u32>,
     start: Vec<usize>,
     col: Vec<u32>,
     val: Vec<f64>,
@@ -139,17 +141,19 @@ impl MatVec {
             {
                 Form::Blocks(blocks)
             } else {
-                let mut start = Vec::with_capacity(nr + 1);
+                let (mut row, mut start) = (Vec::new(), vec![0]);
                 let (mut col, mut val) = (Vec::with_capacity(nnz), Vec::with_capacity(nnz));
-                start.push(0);
                 for i in 0..nr {
                     for j in (0..nc).filter(|&j| keep(i, j)) {
                         col.push(j as u32);
                         val.push(dense[(i, j)]);
                     }
-                    start.push(col.len());
+                    if col.len() > *start.last().unwrap() {
+                        row.push(i as u32);
+                        start.push(col.len());
+                    }
                 }
-                Form::Csr(Csr { start, col, val })
+                Form::Csr(Csr { row, start, col, val })
             }
         };
         MatVec { dense, form }
@@ -202,13 +206,10 @@ impl MatVec {
                 }
             }
             Form::Csr(c) => {
-                for (i, yi) in y.iter_mut().enumerate() {
-                    let (a, b) = (c.start[i], c.start[i + 1]);
-                    let mut acc = 0.0;
-                    for (&j, &v) in c.col[a..b].iter().zip(&c.val[a..b]) {
-                        acc += v * x[j as usize];
-                    }
-                    *yi = if beta == 0.0 { alpha * acc } else { alpha * acc + beta * *yi };
+                scale(y, beta);
+                for (k, &i) in c.row.iter().enumerate() {
+                    let (a, b) = (c.start[k], c.start[k + 1]);
+                    y[i as usize] += alpha * row_dot(&c.col[a..b], &c.val[a..b], x);
                 }
             }
         }
@@ -235,14 +236,10 @@ impl MatVec {
                 }
             }
             Form::Csr(c) => {
-                if beta == 0.0 {
-                    y.fill(0.0);
-                } else if beta != 1.0 {
-                    y.iter_mut().for_each(|v| *v *= beta);
-                }
-                for (i, &xi) in x.iter().enumerate() {
-                    let s = alpha * xi;
-                    let (a, b) = (c.start[i], c.start[i + 1]);
+                scale(y, beta);
+                for (k, &i) in c.row.iter().enumerate() {
+                    let s = alpha * x[i as usize];
+                    let (a, b) = (c.start[k], c.start[k + 1]);
                     for (&j, &v) in c.col[a..b].iter().zip(&c.val[a..b]) {
                         y[j as usize] += v * s;
                     }
@@ -263,10 +260,40 @@ impl MatVec {
             Form::Dense => 0,
             Form::Diagonal(d) => d.len() * 8,
             Form::Blocks(b) => b.len() * 2 * std::mem::size_of::<usize>(),
-            Form::Csr(c) => c.start.len() * std::mem::size_of::<usize>() + c.col.len() * 4 + c.val.len() * 8,
+            Form::Csr(c) => {
+                c.row.len() * 4 + c.start.len() * std::mem::size_of::<usize>() + c.col.len() * 4 + c.val.len() * 8
+            }
         };
         self.dense.len() * 8 + form
     }
+}
+
+/// y ← β y (y not read when β = 0).
+#[inline]
+fn scale(y: &mut [f64], beta: f64) {
+    if beta == 0.0 {
+        y.fill(0.0);
+    } else if beta != 1.0 {
+        y.iter_mut().for_each(|v| *v *= beta);
+    }
+}
+
+/// Σ_k val_k x[col_k] in four interleaved partial sums (one sum's chain of
+/// dependent additions, not the memory, would bound a long row).
+#[inline]
+fn row_dot(col: &[u32], val: &[f64], x: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (cc, vc) = (col.chunks_exact(4), val.chunks_exact(4));
+    let (cr, vr) = (cc.remainder(), vc.remainder());
+    for (c4, v4) in cc.zip(vc) {
+        for k in 0..4 {
+            acc[k] += v4[k] * x[c4[k] as usize];
+        }
+    }
+    for (&j, &v) in cr.iter().zip(vr) {
+        acc[0] += v * x[j as usize];
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
 /// y ← α diag(d) x + β y (y not read when β = 0).
