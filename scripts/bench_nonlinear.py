@@ -22,7 +22,13 @@ targets in brackets):
     dofs), the paper's spin-up with x3(0) = 0.1 h, first --full-t-end s,
     DOP853 at the default tolerances: cost per simulated second of both
     trees and the largest difference of their w_probe (the same method:
-    only the rhs evaluation differs).
+    only the rhs evaluation differs), and of the independent SciPy
+    implementation (scripts/pyplate.py, DOP853 at the same tolerances)
+    [ahead of the SciPy peer];
+(d) level nonlinear against the transverse mode count n = k² (k = 1 …
+    --kmax), the scene of docs/bench/scaling.md (constant speed ω₁/3,
+    every mode at 1e-3 h), DOP853 at rtol 1e-8: cost per simulated second
+    of both trees and its log-log slope over n >= 4 [<= 2].
 
 The baseline (--baseline, default the last commit before the condensed
 pair form) is checked out into a git worktree under --cache and built
@@ -106,7 +112,7 @@ def part_a(args, bins: dict, work: Path, log) -> dict:
         ref = bc.run_plate(with_rtol(cfg, 1e-13, 1e-17), scene, work / "a_ref", args.timeout)
     if not ref.get("ok"):
         return {"error": "reference failed: " + ref.get("error", "")}
-    rtols = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-10] if not args.quick else [1e-4, 1e-6, 1e-8]
+    rtols = [1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 1e-6, 1e-7, 1e-8, 1e-10] if not args.quick else [1e-4, 1e-6, 1e-8]
     runs = []
     for rtol in rtols + [None]:
         for name, exe in bins.items():  # interleaved: load changes hit both alike
@@ -142,11 +148,54 @@ def part_c(args, bins: dict, work: Path, log) -> dict:
         log(f"  (c) {name}: {bc.fmt(r['run_s'] / scene['t_end'] if r.get('ok') else None, '.4g')} s/s, {r.get('steps')} steps, {r.get('nfev')} rhs")
     if not all(r.get("ok") for r in res.values()):
         return {"error": "; ".join(r.get("error", "") for r in res.values())}
+    # the independent SciPy implementation (scripts/pyplate.py), DOP853 at the same tolerances
+    peer = bc.measure(lambda: bc.run_pyplate(cfg, scene, "DOP853", 1e-8, 1e-12, work / "c_peer", args.timeout), args.repeats, 20.0)
+    log(f"  (c) scipy peer: {bc.fmt(peer['run_s'] / scene['t_end'] if peer.get('ok') else None, '.4g')} s/s, {peer.get('nfev')} rhs"
+        + ("" if peer.get("ok") else " failed: " + peer.get("error", "")))
     dw = max(abs(a - b) for a, b in zip(res["this"]["data"]["w_probe"], res["baseline"]["data"]["w_probe"]))
     scale = max(abs(b) for b in res["baseline"]["data"]["w_probe"])
-    return {"scene": scene, "cost_per_s": {k: r["run_s"] / scene["t_end"] for k, r in res.items()},
-            "steps": {k: r["steps"] for k, r in res.items()}, "rhs": {k: r["nfev"] for k, r in res.items()},
-            "w_probe_rel_diff": dw / scale}
+    out = {"scene": scene, "cost_per_s": {k: r["run_s"] / scene["t_end"] for k, r in res.items()},
+           "steps": {k: r["steps"] for k, r in res.items()}, "rhs": {k: r["nfev"] for k, r in res.items()},
+           "w_probe_rel_diff": dw / scale}
+    if peer.get("ok"):
+        dp = max(abs(a - b) for a, b in zip(res["this"]["data"]["w_probe"], peer["data"]["w_probe"]))
+        out["peer"] = {"cost_per_s": peer["run_s"] / scene["t_end"], "rhs": peer["nfev"], "w_probe_rel_diff": dp / scale}
+    return out
+
+
+def part_d(args, bins: dict, work: Path, log) -> dict:
+    """Level nonlinear, transverse grids k × k (n = k²), constant speed ω₁/3,
+    every mode displaced by 1e-3 h (docs/bench/scaling.md's scene), DOP853
+    at rtol 1e-8: cost per simulated second of both trees against n."""
+    rows = []
+    for k in range(1, args.kmax + 1):
+        n = k * k
+        cfg = {"level": "nonlinear", "modes": {"transverse": [k, k]}, "initial": {"q": [1e-3 * H] * n},
+               "solver": {"method": "dop853", "rtol": 1e-8}}
+        with Binary(bins["this"]):
+            w = bc.plate_modes(cfg, 0.0, work)["frequencies"][0] / 3.0
+        scene = {"profile": "constant", "omega": w, "t_end": args.scaling_t_end, "dt_out": args.scaling_t_end / 10}
+        for name, exe in bins.items():
+            with Binary(exe):
+                r = bc.measure(lambda: bc.run_plate(cfg, scene, work / f"d_{name}_{k}", args.timeout), args.repeats, 20.0)
+            row = {"tree": name, "n": n, "ok": bool(r.get("ok")), "cost_per_s": r["run_s"] / scene["t_end"] if r.get("ok") else None,
+                   "steps": r.get("steps"), "rhs": r.get("nfev")}
+            row["per_rhs_s"] = row["cost_per_s"] * scene["t_end"] / row["rhs"] if r.get("ok") and row["rhs"] else None
+            rows.append(row)
+            log(f"  (d) {name} n = {n}: {bc.fmt(row['cost_per_s'], '.3g')} s/s, {row['steps']} steps, {row['rhs']} rhs")
+    slopes = {}
+    for name in bins:
+        pts = [(r["n"], r["cost_per_s"], r["per_rhs_s"]) for r in rows if r["tree"] == name and r["ok"] and r["n"] >= 4]
+        if len(pts) >= 2:
+            ln = [math.log(p[0]) for p in pts]
+            slopes[name] = {"per_sim_s": fit(ln, [math.log(p[1]) for p in pts]), "per_rhs": fit(ln, [math.log(p[2]) for p in pts])}
+    return {"t_end": args.scaling_t_end, "rows": rows, "slopes": slopes}
+
+
+def fit(x: list[float], y: list[float]) -> float:
+    """Least-squares slope of y against x."""
+    mx, my = sum(x) / len(x), sum(y) / len(y)
+    return sum((a - mx) * (b - my) for a, b in zip(x, y)) / sum((a - mx) ** 2 for a in x)
 
 
 def part_b(args, bins: dict, work: Path, log) -> dict:
@@ -159,23 +208,31 @@ def part_b(args, bins: dict, work: Path, log) -> dict:
             if name == "this":
                 rigid = bd.pack({"level": "rigid"}, work, "b_rigid")
     exe = bd_c_loop(work)
-    series = {k: [] for k in ["rigid", "rigid_outs", "plain_rigid", "c_rigid", *fmus, *[k + " outs" for k in fmus]]}
+    series = {k: [] for k in ["rigid", "rigid_outs", "plain_rigid", "c_rigid", "c_rigid_bare", *fmus, *[k + " outs" for k in fmus],
+                              *[k + " c" for k in fmus]]}
     for _ in range(args.repeats):
         series["rigid"].append(bd.ctypes_loop(rigid, steps, h, []))
         series["rigid_outs"].append(bd.ctypes_loop(rigid, steps, h, RIGID_OUTS))
         for k, f in fmus.items():
             series[k].append(bd.ctypes_loop(f, steps, h, []))
             series[k + " outs"].append(bd.ctypes_loop(f, steps, h, OUTS))
+            # the same work from C over the same steps of the spin-up (the
+            # cached exponential's rebuilds depend on where in it they are)
+            series[k + " c"].append(c_loop(exe, f, steps, h, []))
         series["plain_rigid"].append(plain_loop(rigid, steps, h, RIGID_OUTS))
         series["c_rigid"].append(c_loop(exe, rigid, steps, h, RIGID_OUTS))
+        series["c_rigid_bare"].append(c_loop(exe, rigid, steps, h, []))
     med = {k: statistics.median(v) for k, v in series.items()}
     overhead = med["plain_rigid"] - med["c_rigid"]
     work_s = {k: med[k] - med["rigid"] for k in fmus}
     work_outs = {k: med[k + " outs"] - med["rigid_outs"] for k in fmus}
+    work_c = {k: med[k + " c"] - med["c_rigid_bare"] for k in fmus}
     log(f"  (b) fmpy plain-loop overhead {overhead * 1e6:.1f} us/step (Python {med['plain_rigid'] * 1e6:.1f} - C {med['c_rigid'] * 1e6:.2f})")
     for k in fmus:
-        log(f"  (b) {k}: work {work_s[k] * 1e6:.2f} us ({work_s[k] / overhead:.3f}), with outputs {work_outs[k] * 1e6:.2f} us ({work_outs[k] / overhead:.3f})")
-    return {"steps": steps, "repeats": args.repeats, "median_s": med, "overhead_s": overhead, "work_s": work_s, "work_outputs_s": work_outs}
+        log(f"  (b) {k}: work {work_s[k] * 1e6:.2f} us ({work_s[k] / overhead:.3f}), with outputs {work_outs[k] * 1e6:.2f} us "
+            f"({work_outs[k] / overhead:.3f}), from C {work_c[k] * 1e6:.2f} us ({work_c[k] / overhead:.3f})")
+    return {"steps": steps, "repeats": args.repeats, "median_s": med, "overhead_s": overhead, "work_s": work_s, "work_outputs_s": work_outs,
+            "work_c_s": work_c}
 
 
 def plain_loop(fmu: Path, steps: int, h: float, outputs: list[str]) -> float:
@@ -215,14 +272,16 @@ def bd_c_loop(work: Path) -> Path:
 
 
 def c_loop(exe: Path, fmu: Path, steps: int, h: float, outputs: list[str]) -> float:
-    """Seconds per step of the calls of `plain_loop`, made from C."""
+    """Seconds per step of the calls of `plain_loop`, made from C (q_start[1]
+    set to 0.1 h where the FMU has it, as in bench_dostep.ctypes_loop)."""
     from fmpy import extract, read_model_description
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     d = Path(extract(str(fmu)))
     lib = next((d / "binaries").glob(f"*/{md.coSimulation.modelIdentifier}.so"))
+    q1 = [str(vr["q_start[1]"]), repr(0.1 * H)] if "q_start[1]" in vr else ["-1", "0"]
     argv = [str(exe), str(lib), md.guid, (d / "resources").as_uri(), str(steps), repr(h), str(vr["omega"]), str(vr["omega_dot"]),
-            "-1", "0", *[str(vr[o]) for o in outputs]]
+            *q1, *[str(vr[o]) for o in outputs]]
     return float(subprocess.run(argv, check=True, capture_output=True, text=True, timeout=600).stdout.strip())
 
 
@@ -249,10 +308,15 @@ def write_md(doc: dict, path: Path) -> None:
               f"{', '.join(OUTS)}) on the FMU minus the same loop on the rigid-level FMU. Overhead = fmpy's plain FMU2Slave loop of "
               f"setReal/doStep/getReal on the rigid FMU, {b['median_s']['plain_rigid'] * 1e6:.1f} µs per step, minus the same calls from C "
               f"(scripts/dostep_loop.c), {b['median_s']['c_rigid'] * 1e6:.2f} µs: **{ov * 1e6:.1f} µs**.", "",
-              "| FMU (level, tree) | work per doStep (µs) | / overhead | with the 4 outputs (µs) | / overhead |", "|---|---|---|---|---|"]
+              "The same work measured from C (last columns): the C loop of SetReal + DoStep over the same steps on the FMU minus the "
+              f"same on the rigid FMU, where the loop itself costs {b['median_s']['c_rigid_bare'] * 1e6:.2f} µs per step instead of "
+              "the ctypes loop's tens of µs, so the difference is less noisy.", "",
+              "| FMU (level, tree) | work per doStep (µs) | / overhead | with the 4 outputs (µs) | / overhead | work from C (µs) | / overhead |",
+              "|---|---|---|---|---|---|---|"]
         for k, w in b["work_s"].items():
-            wo = b["work_outputs_s"][k]
-            L.append(f"| {k} | {w * 1e6:.2f} | {w / ov:.3f} | {wo * 1e6:.2f} | {wo / ov:.3f} |")
+            wo, wc = b["work_outputs_s"][k], b.get("work_c_s", {}).get(k)
+            c_cols = f"{wc * 1e6:.2f} | {wc / ov:.3f}" if wc is not None else "– | –"
+            L.append(f"| {k} | {w * 1e6:.2f} | {w / ov:.3f} | {wo * 1e6:.2f} | {wo / ov:.3f} | {c_cols} |")
         L += ["", "Targets: stiffened ≤ 0.1 of the overhead; nonlinear ≤ 1 (stretch 0.1).", ""]
     c = doc.get("c", {})
     if "cost_per_s" in c:
@@ -261,10 +325,27 @@ def write_md(doc: dict, path: Path) -> None:
               "| tree | cost (s/s) | steps | rhs |", "|---|---|---|---|"]
         for k in cp:
             L.append(f"| {k} | {cp[k]:.4g} | {c['steps'][k]} | {c['rhs'][k]} |")
+        if "peer" in c:
+            L.append(f"| SciPy peer (scripts/pyplate.py, DOP853, same tolerances) | {c['peer']['cost_per_s']:.4g} | – | {c['peer']['rhs']} |")
         L += ["", f"Ratio baseline / this tree: **{cp['baseline'] / cp['this']:.3g}**; largest difference of w_probe between the trees: "
                   f"{c['w_probe_rel_diff']:.1e} of its maximum.", ""]
+        if "peer" in c:
+            L += [f"Ratio SciPy peer / this tree: **{c['peer']['cost_per_s'] / cp['this']:.3g}**; w_probe of the peer against this tree: "
+                  f"{c['peer']['w_probe_rel_diff']:.1e} of its maximum.", ""]
     elif "error" in c:
         L += ["## (c) level full", "", "failed: " + c["error"], ""]
+    d = doc.get("d", {})
+    if "rows" in d:
+        L += [f"## (d) level nonlinear against the transverse mode count n = k² (SSSS, constant speed ω₁/3, every mode at 1e-3 h, "
+              f"DOP853 rtol 1e-8, {d['t_end']} s)", "",
+              "| tree | n | cost (s/s) | µs per rhs | steps | rhs |", "|---|---|---|---|---|---|"]
+        for r in d["rows"]:
+            L.append(f"| {r['tree']} | {r['n']} | {bc.fmt(r['cost_per_s'], '.3g')} | {bc.fmt(r['per_rhs_s'] * 1e6 if r['per_rhs_s'] else None, '.3g')} "
+                     f"| {r['steps']} | {r['rhs']} |")
+        L += ["", "Log–log slopes over n ≥ 4 (cost ∝ n^slope; target per simulated second ≤ 2):", ""]
+        for name, sl in d["slopes"].items():
+            L.append(f"- {name}: per simulated second **{sl['per_sim_s']:.2f}**, per rhs {sl['per_rhs']:.2f}")
+        L.append("")
     path.write_text("\n".join(L))
 
 
@@ -277,11 +358,14 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--timeout", type=float, default=1800.0)
-    ap.add_argument("--quick", action="store_true", help="t_end 0.2 s, three tolerances, 500 doSteps, one repeat")
+    ap.add_argument("--kmax", type=int, default=6, help="largest transverse grid k × k of part (d)")
+    ap.add_argument("--scaling-t-end", type=float, default=0.05)
+    ap.add_argument("--quick", action="store_true", help="t_end 0.2 s, three tolerances, 500 doSteps, one repeat, k ≤ 4")
     ap.add_argument("--out-dir", default=str(ROOT / "docs" / "bench"))
+    ap.add_argument("--only", default="abcd", help="parts to run (e.g. 'b'); the others are kept from --out-dir/nonlinear.json")
     args = ap.parse_args(argv)
     if args.quick:
-        args.t_end, args.steps, args.repeats, args.full_t_end = 0.2, 500, 1, 0.002
+        args.t_end, args.steps, args.repeats, args.full_t_end, args.kmax = 0.2, 500, 1, 0.002, 4
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
 
@@ -292,10 +376,17 @@ def main(argv=None) -> int:
     cache.mkdir(parents=True, exist_ok=True)
     header = bc.machine_header("bench_nonlinear.py", sys.argv[1:] if argv is None else argv)
     bins = {"this": bc.plate_bin(), "baseline": build_baseline(args.baseline, cache, log)}
+    parts = {"a": part_a, "b": part_b, "c": part_c, "d": part_d}
+    doc = {"header": header, "baseline": args.baseline}
+    if set(args.only) != set(parts) and (out / "nonlinear.json").exists():
+        old = json.loads((out / "nonlinear.json").read_text())
+        if old.get("baseline") == args.baseline:
+            doc.update({k: old[k] for k in parts if k in old and k not in args.only})
+            doc["header"] = old["header"] + f" Parts {', '.join(sorted(args.only))} re-run: " + header
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
-        doc = {"header": header, "baseline": args.baseline, "a": part_a(args, bins, work, log), "b": part_b(args, bins, work, log),
-               "c": part_c(args, bins, work, log)}
+        for k in sorted(args.only):
+            doc[k] = parts[k](args, bins, work, log)
     bc.write_json(out / "nonlinear.json", doc)
     write_md(doc, out / "nonlinear.md")
     log(f"wrote {out / 'nonlinear.md'}")
