@@ -636,8 +636,9 @@ impl Plate {
         true
     }
 
-    /// Generalized accelerations q̈ at (q, q̇) for hub rates (ω, ω̇).
-    /// No heap allocation.
+    /// Generalized accelerations q̈ at (q, q̇) for hub rates (ω, ω̇): the
+    /// first nd entries of each slice (longer slices are allowed; the rest
+    /// of `qdd` is left alone). No heap allocation.
     pub fn accel(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, s: &mut Scratch, qdd: &mut [f64]) {
         let nd = self.nd;
         if nd == 0 {
@@ -645,6 +646,8 @@ impl Plate {
         }
         let n3 = self.asm.n3;
         let w2 = omega * omega;
+        // q and q̇ are their slices' first nd entries (callers may pass more)
+        let (q, qd) = (&q[..nd], &qd[..nd]);
         let qv = DVectorView::from_slice(q, nd);
         let qdv = DVectorView::from_slice(qd, nd);
         if let (true, Some(l)) = (self.is_linear(), &self.lin) {
@@ -725,7 +728,7 @@ impl Plate {
                 s.force.rows_mut(0, n3).axpy(-1.0, &s.f3, 1.0);
             }
         }
-        self.minv.gemv(qdd, 1.0, s.force.as_slice(), 0.0);
+        self.minv.gemv(&mut qdd[..nd], 1.0, s.force.as_slice(), 0.0);
     }
 }
 

@@ -445,6 +445,35 @@ fn condensed_outputs_equal_point_evaluation() {
     }
 }
 
+/// A state for the pair-form comparisons: transverse coordinates of
+/// amplitude `amp` (m), in-plane ones of the order of the von Kármán
+/// strains' response, rates of 300/s of each, hub rates up to 40 rad/s and
+/// 50 rad/s².
+fn random_state(
+    cfg: &Config,
+    n: usize,
+    n3: usize,
+    amp: f64,
+    rnd: &mut impl FnMut() -> f64,
+) -> (Vec<f64>, Vec<f64>, f64, f64) {
+    let q: Vec<f64> =
+        (0..n).map(|i| if i < n3 { amp * rnd() / (1.0 + i as f64) } else { amp * amp * rnd() / cfg.plate.a }).collect();
+    let qd: Vec<f64> = (0..n).map(|i| 300.0 * q[i].abs() * rnd()).collect();
+    let (w, wd) = (40.0 * rnd(), 50.0 * rnd());
+    (q, qd, w, wd)
+}
+
+/// The largest difference of q̈ between `a` and `b` per block (transverse,
+/// in-plane) is at most `tol` of the block's largest |q̈| of `b`.
+fn assert_accel_close(what: &str, a: &[f64], b: &[f64], n3: usize, tol: f64) {
+    let n = a.len();
+    for (block, rows) in [("transverse", 0..n3), ("in-plane", n3..n)] {
+        let scale = b[rows.clone()].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let d = rows.clone().fold(0.0f64, |m, i| m.max((a[i] - b[i]).abs()));
+        assert!(d <= tol * scale && (scale > 0.0 || rows.is_empty()), "{what} {block} q̈: max diff {d:e} of {scale:e}");
+    }
+}
+
 /// The full level's membrane on the pair products and q_m ([`FullPairs`])
 /// gives the accelerations, the strain energy and every other output of the
 /// point evaluation, up to round-off, from small amplitudes to ten
@@ -467,20 +496,11 @@ fn full_pairs_equal_point_evaluation() {
         let mut rnd = uniform(5);
         for trial in 0..5 {
             let amp = cfg.plate.h * [0.01, 0.3, 1.0, 3.0, 10.0][trial];
-            // in-plane coordinates of the order of the von Kármán strains' response
-            let q: Vec<f64> = (0..n)
-                .map(|i| if i < n3 { amp * rnd() / (1.0 + i as f64) } else { amp * amp * rnd() / cfg.plate.a })
-                .collect();
-            let qd: Vec<f64> = (0..n).map(|i| 300.0 * q[i].abs() * rnd()).collect();
-            let (w, wd) = (40.0 * rnd(), 50.0 * rnd());
+            let (q, qd, w, wd) = random_state(&cfg, n, n3, amp, &mut rnd);
             let (mut af, mut asl) = (vec![0.0; n], vec![0.0; n]);
             fast.accel(&q, &qd, w, wd, &mut sf, &mut af);
             slow.accel(&q, &qd, w, wd, &mut ss, &mut asl);
-            for (what, rows) in [("transverse", 0..n3), ("in-plane", n3..n)] {
-                let scale = asl[rows.clone()].iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                let d = rows.clone().fold(0.0f64, |m, i| m.max((af[i] - asl[i]).abs()));
-                assert!(scale > 0.0 && d <= 1e-9 * scale, "{json} trial {trial} {what} q̈: max diff {d:e} of {scale:e}");
-            }
+            assert_accel_close(&format!("{json} trial {trial}"), &af, &asl, n3, 1e-9);
             let a = fast.outputs(&q, &qd, w, wd, &mut sf);
             let b = slow.outputs(&q, &qd, w, wd, &mut ss);
             for (what, x, y) in
@@ -669,19 +689,19 @@ fn sparse_operators_equal_dense_products() {
         let mut rnd = uniform(11);
         for trial in 0..4 {
             let amp = cfg.plate.h * [0.01, 0.3, 1.0, 5.0][trial];
-            let q: Vec<f64> = (0..n)
-                .map(|i| if i < n3 { amp * rnd() / (1.0 + i as f64) } else { amp * amp * rnd() / cfg.plate.a })
-                .collect();
-            let qd: Vec<f64> = (0..n).map(|i| 300.0 * q[i].abs() * rnd()).collect();
-            let (w, wd) = (40.0 * rnd(), 50.0 * rnd());
+            let (q, qd, w, wd) = random_state(&cfg, n, n3, amp, &mut rnd);
             let (mut af, mut asl) = (vec![0.0; n], vec![0.0; n]);
             fast.accel(&q, &qd, w, wd, &mut sf, &mut af);
             slow.accel(&q, &qd, w, wd, &mut ss, &mut asl);
-            for (what, rows) in [("transverse", 0..n3), ("in-plane", n3..n)] {
-                let scale = asl[rows.clone()].iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                let d = rows.clone().fold(0.0f64, |m, i| m.max((af[i] - asl[i]).abs()));
-                assert!(d <= 1e-12 * scale, "{json} trial {trial} {what} q̈: max diff {d:e} of {scale:e}");
-            }
+            assert_accel_close(&format!("{json} trial {trial}"), &af, &asl, n3, 1e-12);
+            // longer slices (the FMU's directional derivatives pass them):
+            // their first nd entries, bit for bit, the rest of q̈ untouched
+            let (ql, qdl) = ([&q[..], &[1.0; 3]].concat(), [&qd[..], &[2.0; 5]].concat());
+            let mut al = vec![7.0; n + 4];
+            fast.accel(&ql, &qdl, w, wd, &mut sf, &mut al);
+            assert_eq!((&al[..n], &al[n..]), (&af[..], &[7.0; 4][..]), "{json}: longer slices");
+            slow.accel(&ql, &qdl, w, wd, &mut ss, &mut al);
+            assert_eq!(&al[..n], &asl[..], "{json}: longer slices, dense products");
         }
     }
 }
