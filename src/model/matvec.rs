@@ -12,7 +12,7 @@
 //! |a_ij| ≤ [`ROUND_OFF`]·max |A| (rows and columns that are zero by
 //! symmetry, whose own largest entry is round-off).
 
-use nalgebra::{DMatrix, DVectorView, DVectorViewMut};
+use nalgebra::{DMatrix, DMatrixView, DVectorView, DVectorViewMut};
 use std::ops::Deref;
 
 /// Relative size below which an assembled entry is round-off of a zero.
@@ -188,60 +188,44 @@ impl MatVec {
     /// y ← α A x + β y (y is not read when β = 0). No heap allocation.
     pub(crate) fn gemv(&self, y: &mut [f64], alpha: f64, x: &[f64], beta: f64) {
         debug_assert_eq!((y.len(), x.len()), self.dense.shape());
-        match &self.form {
-            Form::Dense => {
-                let xv = DVectorView::from_slice(x, x.len());
-                DVectorViewMut::from_slice(y, y.len()).gemv(alpha, &self.dense, &xv, beta);
-            }
-            Form::Diagonal(d) => diagonal(d, y, alpha, x, beta),
-            Form::Blocks(b) => {
-                for &(s, l) in b {
-                    let xv = DVectorView::from_slice(&x[s..s + l], l);
-                    DVectorViewMut::from_slice(&mut y[s..s + l], l).gemv(
-                        alpha,
-                        &self.dense.view((s, s), (l, l)),
-                        &xv,
-                        beta,
-                    );
-                }
-            }
-            Form::Csr(c) => {
-                scale(y, beta);
-                for (k, &i) in c.row.iter().enumerate() {
-                    let (a, b) = (c.start[k], c.start[k + 1]);
-                    y[i as usize] += alpha * row_dot(&c.col[a..b], &c.val[a..b], x);
-                }
-            }
-        }
+        self.product(false, y, alpha, x, beta);
     }
 
     /// y ← α Aᵀ x + β y (y is not read when β = 0). No heap allocation.
     pub(crate) fn gemv_tr(&self, y: &mut [f64], alpha: f64, x: &[f64], beta: f64) {
         debug_assert_eq!((x.len(), y.len()), self.dense.shape());
-        match &self.form {
-            Form::Dense => {
-                let xv = DVectorView::from_slice(x, x.len());
-                DVectorViewMut::from_slice(y, y.len()).gemv_tr(alpha, &self.dense, &xv, beta);
+        self.product(true, y, alpha, x, beta);
+    }
+
+    /// y ← α op(A) x + β y with op(A) = Aᵀ if `tr`, else A.
+    fn product(&self, tr: bool, y: &mut [f64], alpha: f64, x: &[f64], beta: f64) {
+        let dense = |a: DMatrixView<f64>, y: &mut [f64], x: &[f64]| {
+            let (xv, mut yv) = (DVectorView::from_slice(x, x.len()), DVectorViewMut::from_slice(y, y.len()));
+            if tr {
+                yv.gemv_tr(alpha, &a, &xv, beta)
+            } else {
+                yv.gemv(alpha, &a, &xv, beta)
             }
+        };
+        match &self.form {
+            Form::Dense => dense(self.dense.as_view(), y, x),
             Form::Diagonal(d) => diagonal(d, y, alpha, x, beta),
             Form::Blocks(b) => {
                 for &(s, l) in b {
-                    let xv = DVectorView::from_slice(&x[s..s + l], l);
-                    DVectorViewMut::from_slice(&mut y[s..s + l], l).gemv_tr(
-                        alpha,
-                        &self.dense.view((s, s), (l, l)),
-                        &xv,
-                        beta,
-                    );
+                    dense(self.dense.view((s, s), (l, l)), &mut y[s..s + l], &x[s..s + l]);
                 }
             }
             Form::Csr(c) => {
                 scale(y, beta);
                 for (k, &i) in c.row.iter().enumerate() {
-                    let s = alpha * x[i as usize];
-                    let (a, b) = (c.start[k], c.start[k + 1]);
-                    for (&j, &v) in c.col[a..b].iter().zip(&c.val[a..b]) {
-                        y[j as usize] += v * s;
+                    let (col, val) = (&c.col[c.start[k]..c.start[k + 1]], &c.val[c.start[k]..c.start[k + 1]]);
+                    if tr {
+                        let s = alpha * x[i as usize];
+                        for (&j, &v) in col.iter().zip(val) {
+                            y[j as usize] += v * s;
+                        }
+                    } else {
+                        y[i as usize] += alpha * row_dot(col, val, x);
                     }
                 }
             }
