@@ -29,6 +29,9 @@ pub(crate) fn quadratic_pays(n3: usize, nm: usize, nq: usize) -> bool {
 /// evaluation; used when cheaper (small n3, many in-plane modes).
 #[derive(Clone, Debug)]
 pub(crate) struct Quadratic {
+    /// The pairs (i, j), i ≤ j: in [`pair_tables`]' order, or where
+    /// [`Condensed`] is built in the order that makes H block diagonal
+    /// ([`block_order`]); every operator's pair index follows this list.
     pub(super) pairs: Vec<(usize, usize)>,
     pub(super) r: MatVec,
     pub(super) s: MatVec,
