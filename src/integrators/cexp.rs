@@ -48,17 +48,20 @@
 //! dense output is needed; steps of (nearly) equal length reuse the cache,
 //! whose length is matched within a few ulp of t.
 //!
-//! **Cost.** A rebuild is `1 + K + K(K+1)/2` exponentials (one of size
-//! dim+1, the others 3(dim+1)); a step is `2K + K(K+1)/2 + 1`
-//! matrix–vector products' worth of work with `K` the number of non-zero
-//! `B_k`, k ≥ 1, done as three products (the blocks side by side). Worth it when the coefficients change slowly
-//! against the step (spin-ups over many periods, constant speed) — for the
-//! paper's scene one 1 ms doStep is one step. No allocation after the
-//! first call.
+//! **Cost.** A rebuild is `1 + K + K(K+1)/2` exponentials: one of size
+//! dim+1, the others of the 3(dim+1) block-triangular matrices above,
+//! computed on their (dim+1)-blocks with the powers of hÃ_r shared
+//! ([`super::van_loan`]). A step is `2K + K(K+1)/2 + 1` matrix–vector
+//! products' worth of work with `K` the number of non-zero `B_k`, k ≥ 1,
+//! done as three products (the blocks side by side) over their nonzero
+//! columns. Worth it when the coefficients change slowly against the step
+//! (spin-ups over many periods, constant speed) — for the paper's scene
+//! one 1 ms doStep is one step. No allocation after the first call.
 
-use super::dense::balance;
+use super::dense::{balance, gemv, gemv_columns, nonzero_columns};
 use super::expm::Expm;
 use super::state::{check_count, grid_parts, SavedCachedExp, SavedIntegrator, StepState};
+use super::van_loan::{Second, VanLoan};
 use super::{IntegrationError, Integrator, Observations, OdeSystem, Tolerances};
 use nalgebra::{DMatrix, DVector};
 
@@ -74,6 +77,13 @@ struct Cache {
     /// matrix–vector product each.
     s1: DMatrix<f64>,
     s2: DMatrix<f64>,
+    /// The columns of E, s1, s2 with a nonzero entry, which the step's
+    /// products run over (the hub-acceleration term B_k has one nonzero
+    /// column, the forcing, and so have its F_k, G_k: on the plate about
+    /// half the columns of s1 and s2 are zero).
+    e_cols: Vec<u32>,
+    s1_cols: Vec<u32>,
+    s2_cols: Vec<u32>,
     valid: bool,
 }
 
@@ -90,10 +100,13 @@ pub struct CachedExp {
     /// A cache to rebuild bit-identically after `restore` (h, c^r).
     pending: Option<(f64, Vec<f64>)>,
     small: Expm,
-    mid: Expm,
-    mmid: DMatrix<f64>,
-    emid: DMatrix<f64>,
-    d_mid: Vec<f64>,
+    /// The F_k, G_k, W_kl blocks: Van Loan's exponentials about hÃ_r.
+    blocks: VanLoan,
+    /// h B_k (or h (B_k + B_l)); the blocks (1,2) (not kept) and (1,3)
+    /// of the second-order exponentials.
+    pk: DMatrix<f64>,
+    x12: DMatrix<f64>,
+    x13: DMatrix<f64>,
     mtmp: DMatrix<f64>,
     msc: DMatrix<f64>,
     d_small: Vec<f64>,
@@ -151,14 +164,17 @@ impl CachedExp {
                 g: Vec::new(),
                 s1: DMatrix::zeros(0, 0),
                 s2: DMatrix::zeros(0, 0),
+                e_cols: Vec::with_capacity(n),
+                s1_cols: Vec::new(),
+                s2_cols: Vec::new(),
                 valid: false,
             },
             pending: None,
             small: Expm::new(n),
-            mid: Expm::new(3 * n),
-            mmid: DMatrix::zeros(3 * n, 3 * n),
-            emid: DMatrix::zeros(3 * n, 3 * n),
-            d_mid: vec![1.0; 3 * n],
+            blocks: VanLoan::new(n),
+            pk: DMatrix::zeros(n, n),
+            x12: DMatrix::zeros(n, n),
+            x13: DMatrix::zeros(n, n),
             mtmp: DMatrix::zeros(n, n),
             msc: DMatrix::zeros(n, n),
             d_small: vec![1.0; n],
@@ -211,6 +227,8 @@ impl CachedExp {
         let na = self.active.len();
         self.cache.s1 = DMatrix::zeros(n, 2 * na * n);
         self.cache.s2 = DMatrix::zeros(n, na * (na + 1) / 2 * n);
+        self.cache.s1_cols = Vec::with_capacity(self.cache.s1.ncols());
+        self.cache.s2_cols = Vec::with_capacity(self.cache.s2.ncols());
         self.zz1 = DVector::zeros(2 * na * n);
         self.zz2 = DVector::zeros(na * (na + 1) / 2 * n);
         self.cache.c_ref = vec![0.0; kk];
@@ -253,16 +271,17 @@ impl CachedExp {
             return Err(bad);
         }
         self.rho = super::expm::one_norm(&self.msc) / h;
+        if !self.blocks.set_diagonal(&self.mtmp) {
+            return Err(bad);
+        }
         let na = self.active.len();
         for j in 0..na {
             let k = self.active[j];
-            // [[hÃ, hB, 0], [0, hÃ, I], [0, 0, hÃ]]: blocks (1,2), (1,3) = F, G
-            self.fill_mid(h, k, None);
-            if !exp_balanced(&mut self.mid, &mut self.mmid, &mut self.emid, &mut self.d_mid) {
+            // [[hÃ, hB_k, 0], [0, hÃ, I], [0, 0, hÃ]]: blocks (1,2), (1,3) = F_k, G_k
+            self.pk.zip_apply(&self.terms[k], |x, y| *x = h * y);
+            if !self.blocks.exp(&self.pk, Second::Identity, &mut self.cache.f[k], &mut self.cache.g[k]) {
                 return Err(bad);
             }
-            self.cache.f[k].copy_from(&self.emid.view((0, n), (n, n)));
-            self.cache.g[k].copy_from(&self.emid.view((0, 2 * n), (n, n)));
             self.cache.s1.view_mut((0, 2 * j * n), (n, n)).copy_from(&self.cache.f[k]);
             self.cache.s1.view_mut((0, (2 * j + 1) * n), (n, n)).copy_from(&self.cache.g[k]);
         }
@@ -272,29 +291,35 @@ impl CachedExp {
         // with B = B_k + B_l (minus W_kk and W_ll).
         for j1 in 0..na {
             let k = self.active[j1];
-            self.fill_mid(h, k, Some(k));
-            if !exp_balanced(&mut self.mid, &mut self.mmid, &mut self.emid, &mut self.d_mid) {
+            self.pk.zip_apply(&self.terms[k], |x, y| *x = h * y);
+            if !self.blocks.exp(&self.pk, Second::Same, &mut self.x12, &mut self.x13) {
                 return Err(bad);
             }
             let b = pair_index(na, j1, j1);
-            self.cache.s2.view_mut((0, b * n), (n, n)).copy_from(&self.emid.view((0, 2 * n), (n, n)));
+            self.cache.s2.view_mut((0, b * n), (n, n)).copy_from(&self.x13);
         }
         for j1 in 0..na {
             for j2 in j1 + 1..na {
                 let (k, l) = (self.active[j1], self.active[j2]);
-                self.fill_mid(h, k, Some(l));
-                if !exp_balanced(&mut self.mid, &mut self.mmid, &mut self.emid, &mut self.d_mid) {
+                let (tk, tl) = (&self.terms[k], &self.terms[l]);
+                for ((x, &y), &z) in self.pk.iter_mut().zip(tk.iter()).zip(tl.iter()) {
+                    *x = h * (y + z);
+                }
+                if !self.blocks.exp(&self.pk, Second::Same, &mut self.x12, &mut self.x13) {
                     return Err(bad);
                 }
                 let (b, bk, bl) = (pair_index(na, j1, j2), pair_index(na, j1, j1), pair_index(na, j2, j2));
                 for c in 0..n {
                     for r in 0..n {
                         self.cache.s2[(r, b * n + c)] =
-                            self.emid[(r, 2 * n + c)] - self.cache.s2[(r, bk * n + c)] - self.cache.s2[(r, bl * n + c)];
+                            self.x13[(r, c)] - self.cache.s2[(r, bk * n + c)] - self.cache.s2[(r, bl * n + c)];
                     }
                 }
             }
         }
+        nonzero_columns(&self.cache.e, &mut self.cache.e_cols);
+        nonzero_columns(&self.cache.s1, &mut self.cache.s1_cols);
+        nonzero_columns(&self.cache.s2, &mut self.cache.s2_cols);
         self.cache.valid = true;
         Ok(())
     }
@@ -309,42 +334,9 @@ impl CachedExp {
         Ok(())
     }
 
-    /// mmid = [[hÃ, hB_k, 0], [0, hÃ, X], [0, 0, hÃ]] with X = I (second
-    /// = None) or h(B_k + B_l) in both upper blocks (Some(l), l ≠ k) or hB_k
-    /// (Some(k)). hÃ must be in mtmp.
-    fn fill_mid(&mut self, h: f64, k: usize, second: Option<usize>) {
-        let n = self.state.dim() + 1;
-        self.mmid.fill(0.0);
-        for blk in 0..3 {
-            self.mmid.view_mut((blk * n, blk * n), (n, n)).copy_from(&self.mtmp);
-        }
-        match second {
-            None => {
-                self.mmid.view_mut((0, n), (n, n)).zip_apply(&self.terms[k], |x, y| *x = h * y);
-                for i in 0..n {
-                    self.mmid[(n + i, 2 * n + i)] = 1.0;
-                }
-            }
-            Some(l) => {
-                for (r0, c0) in [(0, n), (n, 2 * n)] {
-                    for c in 0..n {
-                        for r in 0..n {
-                            let v = if l == k {
-                                self.terms[k][(r, c)]
-                            } else {
-                                self.terms[k][(r, c)] + self.terms[l][(r, c)]
-                            };
-                            self.mmid[(r0 + r, c0 + c)] = h * v;
-                        }
-                    }
-                }
-            }
-        }
-    }
-
     /// Whether a rebuild now keeps this integrator at most twice as dear as
     /// the rival (cost model of [`super::LinearAuto`]: a step
-    /// `(2K + K(K+1)/2 + 1) N²`, a rebuild `(7 + 90K + 45K(K+1)) N³` — the exponentials' dense
+    /// `(2K + K(K+1)/2 + 1) N²`, a rebuild `(7 + 30K + 15K(K+1)) N³` — the exponentials' dense
     /// products run ~3× faster per flop than matrix–vector products —
     /// against the rival's `rival_per_rho · ρ · h` per step).
     fn rebuild_affordable(&self, h: f64) -> bool {
@@ -355,7 +347,7 @@ impl CachedExp {
         let n = (self.state.dim() + 1) as f64;
         let k = self.active.len().max(1) as f64;
         let step = (2.0 * k + 0.5 * k * (k + 1.0) + 1.0) * n * n;
-        let rebuild = (7.0 + 90.0 * k + 45.0 * k * (k + 1.0)) * n * n * n;
+        let rebuild = (7.0 + 30.0 * k + 15.0 * k * (k + 1.0)) * n * n * n;
         let margin = 2.0 * rival_rate * h - step;
         margin > 0.0 && (self.since_rebuild.max(1) as f64) * margin >= rebuild
     }
@@ -413,7 +405,7 @@ impl CachedExp {
             self.z[i] = self.state.y[i];
         }
         self.z[n - 1] = 1.0;
-        self.z1.gemv(1.0, &self.cache.e, &self.z, 0.0);
+        gemv_columns(&mut self.z1, &self.cache.e, &self.z, &self.cache.e_cols);
         // δc_k(t₀ + σh) ≈ α + βσ, the L2 projection on linear functions of
         // the quadratic through c(t₀), c(t₀ + h/2), c(t₀ + h): β = the secant,
         // α = c(t₀) − c^r + ⅔ (c_mid − secant mid); same mean and first moment
@@ -429,7 +421,7 @@ impl CachedExp {
                 }
             }
         }
-        self.p.gemv(1.0, &self.cache.s1, &self.zz1, 0.0);
+        gemv_columns(&mut self.p, &self.cache.s1, &self.zz1, &self.cache.s1_cols);
         // the linear model's miss at σ = ¼, ¾ (curvature, a kink or faster
         // change of the coefficients inside the step) times the size of its
         // effect
@@ -441,7 +433,7 @@ impl CachedExp {
             let miss = (self.cq1[k] - (base + 0.25 * b)).abs().max((self.cq3[k] - (base + 0.75 * b)).abs());
             let scale = self.c0[k].abs() + self.c1[k].abs() + self.cm[k].abs();
             if miss > 1e-12 * scale {
-                self.v.gemv(1.0, &self.cache.f[k], &self.z, 0.0);
+                gemv(&mut self.v, &self.cache.f[k], &self.z);
                 model_err += miss * self.wnorm(&self.v, &self.z1);
             }
         }
@@ -458,7 +450,7 @@ impl CachedExp {
                 }
             }
         }
-        self.second.gemv(1.0, &self.cache.s2, &self.zz2, 0.0);
+        gemv_columns(&mut self.second, &self.cache.s2, &self.zz2, &self.cache.s2_cols);
         self.z1 += &self.second;
         self.wnorm(&self.second, &self.z1) + model_err
     }

@@ -2,25 +2,72 @@
 //! cexp): a product that does not allocate and the diagonal balancing that
 //! precedes an exponential.
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 
 /// c = α a b + β c for column-major dense matrices, without allocation
 /// (nalgebra's `gemm` on dynamic matrices goes through `matrixmultiply`,
 /// which allocates packing buffers on every call). Column-oriented
-/// (c[:, j] += a[:, p] b[p, j]) so the inner loop is contiguous and
-/// vectorises. `c` must not alias `a` or `b`.
+/// (c[:, j] += a[:, p] b[p, j], terms with b[p, j] = 0 skipped) so the inner
+/// loop is contiguous and vectorises; four columns of c at a time, so each
+/// column of a is loaded once per four. Every entry is summed over p in
+/// order, so the result is the same bits whatever the vector width.
+/// `c` must not alias `a` or `b`.
 pub(crate) fn gemm(c: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, beta: f64) {
     let (m, k) = a.shape();
     let n = b.ncols();
     assert!(b.nrows() == k && c.nrows() == m && c.ncols() == n, "gemm: shapes");
-    let (a, b, c) = (a.as_slice(), b.as_slice(), c.as_mut_slice());
-    for j in 0..n {
-        let cj = &mut c[j * m..(j + 1) * m];
+    gemm_slices(c.as_mut_slice(), m, alpha, a.as_slice(), k, b.as_slice(), n, beta);
+}
+
+/// The loops of [`gemm`], compiled also for AVX2 and chosen at run time
+/// (`multiversion`): AVX2 doubles the vector width on the machines that
+/// have it. Only AVX2 is enabled, not FMA, so the multiplications and
+/// additions round as in the baseline build: the same bits on every machine.
+#[allow(clippy::too_many_arguments)]
+#[multiversion::multiversion(targets("x86_64+avx2"))]
+fn gemm_slices(c: &mut [f64], m: usize, alpha: f64, a: &[f64], k: usize, b: &[f64], n: usize, beta: f64) {
+    let scale = |cj: &mut [f64]| {
         if beta == 0.0 {
             cj.fill(0.0);
         } else if beta != 1.0 {
             cj.iter_mut().for_each(|x| *x *= beta);
         }
+    };
+    let mut j = 0;
+    while j + 4 <= n {
+        let (c0, rest) = c[j * m..(j + 4) * m].split_at_mut(m);
+        let (c1, rest) = rest.split_at_mut(m);
+        let (c2, c3) = rest.split_at_mut(m);
+        for cj in [&mut *c0, &mut *c1, &mut *c2, &mut *c3] {
+            scale(cj);
+        }
+        for p in 0..k {
+            let s = [0, 1, 2, 3].map(|q| alpha * b[p + (j + q) * k]);
+            let ap = &a[p * m..(p + 1) * m];
+            if s.iter().all(|&x| x != 0.0) {
+                for ((((x0, x1), x2), x3), &y) in
+                    c0.iter_mut().zip(c1.iter_mut()).zip(c2.iter_mut()).zip(c3.iter_mut()).zip(ap)
+                {
+                    *x0 += s[0] * y;
+                    *x1 += s[1] * y;
+                    *x2 += s[2] * y;
+                    *x3 += s[3] * y;
+                }
+            } else {
+                for (cj, &sq) in [&mut *c0, &mut *c1, &mut *c2, &mut *c3].into_iter().zip(&s) {
+                    if sq != 0.0 {
+                        for (x, &y) in cj.iter_mut().zip(ap) {
+                            *x += sq * y;
+                        }
+                    }
+                }
+            }
+        }
+        j += 4;
+    }
+    for j in j..n {
+        let cj = &mut c[j * m..(j + 1) * m];
+        scale(cj);
         for p in 0..k {
             let s = alpha * b[p + j * k];
             if s != 0.0 {
@@ -30,6 +77,100 @@ pub(crate) fn gemm(c: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatr
             }
         }
     }
+}
+
+/// y = a x for a column-major dense matrix, without allocation: the sum
+/// over the columns in order, y = a[:, 0] x₀ + a[:, 1] x₁ + …, the same bits
+/// as nalgebra's `y.gemv(1.0, a, x, 0.0)`, with AVX2 where the machine
+/// has it (as [`gemm_slices`]).
+pub(crate) fn gemv(y: &mut DVector<f64>, a: &DMatrix<f64>, x: &DVector<f64>) {
+    let (m, k) = a.shape();
+    assert!(x.len() == k && y.len() == m, "gemv: shapes");
+    gemv_slices(y.as_mut_slice(), a.as_slice(), x.as_slice(), None);
+}
+
+/// y = Σ_{j ∈ cols} a[:, j] x_j, in the order of `cols`: [`gemv`] over the
+/// columns [`nonzero_columns`] lists, the others being zero (the same
+/// result up to the sign of zero entries).
+pub(crate) fn gemv_columns(y: &mut DVector<f64>, a: &DMatrix<f64>, x: &DVector<f64>, cols: &[u32]) {
+    let (m, k) = a.shape();
+    assert!(x.len() == k && y.len() == m && cols.iter().all(|&j| (j as usize) < k), "gemv_columns: shapes");
+    gemv_slices(y.as_mut_slice(), a.as_slice(), x.as_slice(), Some(cols));
+}
+
+/// The indices of the columns of `a` with a nonzero entry, into `cols`
+/// (cleared first; no allocation once its capacity is `a.ncols()`).
+pub(crate) fn nonzero_columns(a: &DMatrix<f64>, cols: &mut Vec<u32>) {
+    cols.clear();
+    cols.extend((0..a.ncols()).filter(|&j| a.column(j).iter().any(|&v| v != 0.0)).map(|j| j as u32));
+}
+
+/// The columns a product runs over: all, or a list.
+#[derive(Clone)]
+enum Columns<'a> {
+    All(std::ops::Range<usize>),
+    Listed(std::slice::Iter<'a, u32>),
+}
+
+impl Iterator for Columns<'_> {
+    type Item = usize;
+    fn next(&mut self) -> Option<usize> {
+        match self {
+            Columns::All(r) => r.next(),
+            Columns::Listed(l) => l.next().map(|&j| j as usize),
+        }
+    }
+}
+
+/// Rows in blocks of 16, 8 and 4 held in registers over all the columns
+/// (independent sums, so the additions do not wait on each other), then
+/// the last rows; every entry summed over the columns in order.
+#[multiversion::multiversion(targets("x86_64+avx2"))]
+fn gemv_slices(y: &mut [f64], a: &[f64], x: &[f64], cols: Option<&[u32]>) {
+    let m = y.len();
+    let columns = match cols {
+        None => Columns::All(0..x.len()),
+        Some(c) => Columns::Listed(c.iter()),
+    };
+    let mut i0 = 0;
+    while i0 + 16 <= m {
+        gemv_rows::<16>(&mut y[i0..i0 + 16], a, x, i0, m, columns.clone());
+        i0 += 16;
+    }
+    if i0 + 8 <= m {
+        gemv_rows::<8>(&mut y[i0..i0 + 8], a, x, i0, m, columns.clone());
+        i0 += 8;
+    }
+    if i0 + 4 <= m {
+        gemv_rows::<4>(&mut y[i0..i0 + 4], a, x, i0, m, columns.clone());
+        i0 += 4;
+    }
+    match m - i0 {
+        3 => gemv_rows::<3>(&mut y[i0..], a, x, i0, m, columns),
+        2 => gemv_rows::<2>(&mut y[i0..], a, x, i0, m, columns),
+        1 => gemv_rows::<1>(&mut y[i0..], a, x, i0, m, columns),
+        _ => {}
+    }
+}
+
+/// y = rows i0 .. i0 + B of a (column-major, m rows) times x over `cols`
+/// (zero when there is none).
+#[inline(always)]
+fn gemv_rows<const B: usize>(y: &mut [f64], a: &[f64], x: &[f64], i0: usize, m: usize, mut cols: Columns<'_>) {
+    let mut acc = [0.0f64; B];
+    if let Some(j) = cols.next() {
+        let (col, xj) = (&a[j * m + i0..j * m + i0 + B], x[j]);
+        for r in 0..B {
+            acc[r] = col[r] * xj;
+        }
+        for j in cols {
+            let (col, xj) = (&a[j * m + i0..j * m + i0 + B], x[j]);
+            for r in 0..B {
+                acc[r] += col[r] * xj;
+            }
+        }
+    }
+    y.copy_from_slice(&acc);
 }
 
 /// Diagonal balancing by exact powers of two (Parlett & Reinsch 1969, the
@@ -91,16 +232,85 @@ mod tests {
     use super::*;
     use crate::integrators::expm::Expm;
 
+    /// c[:, j] = β c[:, j] + Σ_p (α b[p, j]) a[:, p], p in order, zero terms
+    /// skipped: the order of operations `gemm` keeps.
+    fn gemm_by_columns(c: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, beta: f64) {
+        for j in 0..b.ncols() {
+            for i in 0..a.nrows() {
+                c[(i, j)] = if beta == 0.0 {
+                    0.0
+                } else if beta != 1.0 {
+                    c[(i, j)] * beta
+                } else {
+                    c[(i, j)]
+                };
+            }
+            for p in 0..a.ncols() {
+                let s = alpha * b[(p, j)];
+                if s != 0.0 {
+                    for i in 0..a.nrows() {
+                        c[(i, j)] += s * a[(i, p)];
+                    }
+                }
+            }
+        }
+    }
+
+    fn bits(m: &[f64]) -> Vec<u64> {
+        m.iter().map(|x| x.to_bits()).collect()
+    }
+
+    /// Against nalgebra's products, and bit for bit against the plain column
+    /// loops (gemm) and nalgebra's gemv, whichever code path (AVX2 or not)
+    /// the machine takes: shapes around the four-column and two-column
+    /// blocking, zeros in b (skipped terms), α, β ∉ {0, 1}.
     #[test]
-    fn gemm_matches_nalgebra() {
-        let a = DMatrix::from_fn(5, 3, |i, j| (i as f64 + 1.0) * 0.3 - j as f64);
-        let b = DMatrix::from_fn(3, 4, |i, j| (i * j) as f64 - 1.5);
-        let mut c = DMatrix::from_fn(5, 4, |i, j| (i + j) as f64);
-        let want = &a * &b * 2.0 + &c * 0.5;
-        gemm(&mut c, 2.0, &a, &b, 0.5);
-        assert!((&c - &want).amax() < 1e-13);
-        gemm(&mut c, 1.0, &a, &b, 0.0);
-        assert!((&c - &a * &b).amax() < 1e-13);
+    fn products_match_nalgebra_bit_for_bit() {
+        let mut seed = 99u64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed % 20000) as f64 / 7919.0 - 1.3
+        };
+        for (m, k, n) in
+            [(1, 1, 1), (5, 3, 4), (7, 9, 5), (19, 19, 19), (19, 114, 3), (57, 57, 57), (3, 8, 11), (4, 0, 2)]
+        {
+            let a = DMatrix::from_fn(m, k, |_, _| rnd());
+            let mut b = DMatrix::from_fn(k, n, |_, _| rnd());
+            for (i, x) in b.iter_mut().enumerate() {
+                if i % 5 == 2 {
+                    *x = 0.0;
+                }
+            }
+            let c0 = DMatrix::from_fn(m, n, |_, _| rnd());
+            for (alpha, beta) in [(1.0, 0.0), (2.0, 0.5), (-0.7, 1.0)] {
+                let mut c = c0.clone();
+                gemm(&mut c, alpha, &a, &b, beta);
+                let mut want = c0.clone();
+                gemm_by_columns(&mut want, alpha, &a, &b, beta);
+                assert_eq!(bits(c.as_slice()), bits(want.as_slice()), "gemm {m}x{k}x{n}, alpha {alpha}, beta {beta}");
+                let na = &a * &b * alpha + &c0 * beta;
+                assert!((&c - &na).amax() <= 1e-13 * (1.0 + na.amax()), "gemm against nalgebra {m}x{k}x{n}");
+            }
+            let x = DVector::from_fn(k, |_, _| rnd());
+            let mut y = DVector::from_fn(m, |_, _| f64::NAN);
+            gemv(&mut y, &a, &x);
+            let mut want = DVector::zeros(m);
+            want.gemv(1.0, &a, &x, 0.0);
+            assert_eq!(bits(y.as_slice()), bits(want.as_slice()), "gemv {m}x{k}");
+            // zero columns skipped: equal values (the sign of a zero may differ)
+            let mut az = a.clone();
+            for j in (0..k).filter(|j| j % 3 == 1) {
+                az.column_mut(j).fill(0.0);
+            }
+            let mut cols = Vec::with_capacity(k);
+            nonzero_columns(&az, &mut cols);
+            assert_eq!(cols, (0..k as u32).filter(|j| j % 3 != 1).collect::<Vec<_>>());
+            gemv_columns(&mut y, &az, &x, &cols);
+            want.gemv(1.0, &az, &x, 0.0);
+            assert!(y.iter().zip(want.iter()).all(|(u, v)| u == v), "gemv_columns {m}x{k}");
+        }
     }
 
     #[test]

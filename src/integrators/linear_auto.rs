@@ -5,8 +5,8 @@
 //!
 //! Why: [`CachedExp`] costs `(2K + K(K+1)/2 + 1) N²` flops a step (N =
 //! dim + 1, K the number of time-varying terms) and
-//! `(7 + 90 K + 45 K(K+1)) N³` per cache rebuild (dense products run ~3×
-//! faster per flop);
+//! `(7 + 30 K + 15 K(K+1)) N³` per cache rebuild (its exponentials' block
+//! products run ~3× faster per flop);
 //! it wins by far when the hub changes slowly against the step (the paper's
 //! spin-up: one step per 1 ms doStep, one rebuild per many steps), and loses
 //! when the coefficients move fast (a spin-up to twice the first natural

@@ -13,7 +13,7 @@
 //! result is kept (local extrapolation). Stable for any step on the
 //! oscillatory part (|exp| is the exact flow).
 
-use super::dense::{balance, gemm};
+use super::dense::{balance, gemm, gemv};
 use super::expm::Expm;
 use super::state::{grid_parts, SavedIntegrator, StepState};
 use super::{IntegrationError, Integrator, Observations, OdeSystem, Tolerances};
@@ -288,7 +288,7 @@ fn apply_balanced(e: &DMatrix<f64>, d: &[f64], z: &DVector<f64>, zs: &mut DVecto
     for i in 0..d.len() {
         zs[i] = z[i] / d[i];
     }
-    out.gemv(1.0, e, zs, 0.0);
+    gemv(out, e, zs);
     for i in 0..d.len() {
         out[i] *= d[i];
     }

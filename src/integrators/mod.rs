@@ -21,6 +21,7 @@ mod rk_common;
 mod state;
 #[cfg(test)]
 mod test_systems;
+mod van_loan;
 
 pub use cexp::CachedExp;
 pub use dop853::{Dop853, Dp853};

@@ -249,7 +249,7 @@ magnus spun 0.5 0.0000000001: 0x011ef29fccd67f45
 cexp spun 0.5 0.0000000001: 0x50f9a77bd8cf2605
 auto spun 0.5 0.0000000001 switches 6: 0x15750fe531659832
 magnus spun 20 0.0000000001: 0x8003e690b7e01a7f
-cexp spun 20 0.0000000001: 0xc40b8ebd8443f64d
+cexp spun 20 0.0000000001: 0xd93e113172db2c8b
 auto spun 20 0.0000000001 switches 6: 0x3539c1063ae9c2e6
 radau5 duffing 0.00001: 0xee081ff14e9aa008
 radau5 vdp5 0.00001: 0xc96e58988f0b2850
@@ -257,10 +257,10 @@ radau5 vdp1000 0.00001: 0x377c3a3303296116
 dopri5 vdp 0.00001: 0xc1048a7ba9ae1905
 dop853 duffing 0.00001: 0x042af66e2fa57766
 magnus spun 0.5 0.00001: 0x856d1ea6eb5ef6c9
-cexp spun 0.5 0.00001: 0xb05feb61c9b20acf
-auto spun 0.5 0.00001 switches 0: 0xd4aac39980cb2fed
+cexp spun 0.5 0.00001: 0x84e8bd12c74058da
+auto spun 0.5 0.00001 switches 0: 0x0aaef27bd2c6a080
 magnus spun 20 0.00001: 0x3f536b7940d23219
-cexp spun 20 0.00001: 0xfd9a0a0c6d58711e
+cexp spun 20 0.00001: 0xee56b50109920bc9
 auto spun 20 0.00001 switches 6: 0xda18b9801ad27934
 ";
 
@@ -275,7 +275,7 @@ magnus spun 0.5 0.0000000001: 0x7d71193209f6ef27
 cexp spun 0.5 0.0000000001: 0x1d6b83427217c5d5
 auto spun 0.5 0.0000000001 switches 6: 0x2e53ba04bcdaeab7
 magnus spun 20 0.0000000001: 0xebc48ea9c41ab4f8
-cexp spun 20 0.0000000001: 0xb32adb0350dac9d0
+cexp spun 20 0.0000000001: 0xebe23387540ce99b
 auto spun 20 0.0000000001 switches 6: 0x3b9b1e2223e67e98
 radau5 duffing 0.00001: 0x536358432bcd19ec
 radau5 vdp5 0.00001: 0x5deacf3cea5dfba8
@@ -283,9 +283,9 @@ radau5 vdp1000 0.00001: 0x3857bd7766df9254
 dopri5 vdp 0.00001: 0xe39381da359e4056
 dop853 duffing 0.00001: 0x8336fa8b6238d76f
 magnus spun 0.5 0.00001: 0x551e9e31dd3213dc
-cexp spun 0.5 0.00001: 0xf53a2f8a41d2abf6
-auto spun 0.5 0.00001 switches 0: 0xd53cee53d5048f22
+cexp spun 0.5 0.00001: 0x62aedad4644b80fb
+auto spun 0.5 0.00001 switches 0: 0xcf01fcfdc3a3462f
 magnus spun 20 0.00001: 0x60b8303270e95f28
-cexp spun 20 0.00001: 0x72fba2c13237cb10
+cexp spun 20 0.00001: 0x3f4b7249d1575b65
 auto spun 20 0.00001 switches 6: 0x217eebe7d0b5cc4d
 ";
