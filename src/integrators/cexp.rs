@@ -51,14 +51,16 @@
 //! **Cost.** A rebuild is `1 + K + K(K+1)/2` exponentials: one of size
 //! dim+1, the others of the 3(dim+1) block-triangular matrices above,
 //! computed on their (dim+1)-blocks with the powers of hÃ_r shared
-//! ([`super::van_loan`]). A step is `2K + K(K+1)/2 + 1` matrix–vector
+//! ([`super::van_loan`]); a term that only forces through a constant state
+//! (the hub acceleration through the augmented 1) needs one exponential of
+//! size dim+3 for its φ-functions instead, and no W_kk. A step is `2K + K(K+1)/2 + 1` matrix–vector
 //! products' worth of work with `K` the number of non-zero `B_k`, k ≥ 1,
 //! done as three products (the blocks side by side) over their nonzero
 //! columns. Worth it when the coefficients change slowly against the step
 //! (spin-ups over many periods, constant speed) — for the paper's scene
 //! one 1 ms doStep is one step. No allocation after the first call.
 
-use super::dense::{balance, gemv, gemv_columns, nonzero_columns};
+use super::dense::{balance, Packed};
 use super::expm::Expm;
 use super::state::{check_count, grid_parts, SavedCachedExp, SavedIntegrator, StepState};
 use super::van_loan::{Second, VanLoan};
@@ -77,13 +79,15 @@ struct Cache {
     /// matrix–vector product each.
     s1: DMatrix<f64>,
     s2: DMatrix<f64>,
-    /// The columns of E, s1, s2 with a nonzero entry, which the step's
-    /// products run over (the hub-acceleration term B_k has one nonzero
-    /// column, the forcing, and so have its F_k, G_k: on the plate about
-    /// half the columns of s1 and s2 are zero).
-    e_cols: Vec<u32>,
-    s1_cols: Vec<u32>,
-    s2_cols: Vec<u32>,
+    /// The nonzero columns of E, s1, s2, packed: the step's products (the
+    /// hub-acceleration term B_k has one nonzero column, the forcing, and
+    /// so have its F_k, G_k: on the plate about half the columns of s1 and
+    /// s2 are zero).
+    e_p: Packed,
+    s1_p: Packed,
+    s2_p: Packed,
+    /// F_k packed (the curvature check's product).
+    f_p: Vec<Packed>,
     valid: bool,
 }
 
@@ -96,6 +100,17 @@ pub struct CachedExp {
     terms: Vec<DMatrix<f64>>,
     /// Indices k ≥ 1 of the non-zero B_k.
     pub(crate) active: Vec<usize>,
+    /// For each k, Some(j) when B_k's nonzeros are all in column j and row
+    /// j of every B_l is zero (a forcing through a constant state, as the
+    /// hub acceleration's through the augmented 1): then B_k e^{sÃ} = B_k,
+    /// so F_k = φ₁(hÃ_r) hB_k, G_k = φ₂(hÃ_r) hB_k (column j only) and
+    /// W_kk = 0, computed by one small augmented exponential.
+    forcing: Vec<Option<usize>>,
+    /// [[hÃ_r, p, 0], [0, 0, 1], [0, 0, 0]] and its exponential.
+    phi: Expm,
+    mphi: DMatrix<f64>,
+    ephi: DMatrix<f64>,
+    d_phi: Vec<f64>,
     cache: Cache,
     /// A cache to rebuild bit-identically after `restore` (h, c^r).
     pending: Option<(f64, Vec<f64>)>,
@@ -164,13 +179,19 @@ impl CachedExp {
                 g: Vec::new(),
                 s1: DMatrix::zeros(0, 0),
                 s2: DMatrix::zeros(0, 0),
-                e_cols: Vec::with_capacity(n),
-                s1_cols: Vec::new(),
-                s2_cols: Vec::new(),
+                e_p: Packed::with_capacity(n, n),
+                s1_p: Packed::default(),
+                s2_p: Packed::default(),
+                f_p: Vec::new(),
                 valid: false,
             },
             pending: None,
             small: Expm::new(n),
+            forcing: Vec::new(),
+            phi: Expm::new(n + 2),
+            mphi: DMatrix::zeros(n + 2, n + 2),
+            ephi: DMatrix::zeros(n + 2, n + 2),
+            d_phi: vec![1.0; n + 2],
             blocks: VanLoan::new(n),
             pk: DMatrix::zeros(n, n),
             x12: DMatrix::zeros(n, n),
@@ -222,13 +243,24 @@ impl CachedExp {
             })
             .collect();
         self.active = (1..kk).filter(|&k| self.terms[k].iter().any(|&x| x != 0.0)).collect();
+        let terms = &self.terms;
+        self.forcing = (0..kk)
+            .map(|k| {
+                let cols: Vec<usize> = (0..n).filter(|&j| terms[k].column(j).iter().any(|&x| x != 0.0)).collect();
+                match cols[..] {
+                    [j] if k > 0 && terms.iter().all(|b| b.row(j).iter().all(|&x| x == 0.0)) => Some(j),
+                    _ => None,
+                }
+            })
+            .collect();
         self.cache.f = (0..kk).map(|_| DMatrix::zeros(n, n)).collect();
         self.cache.g = (0..kk).map(|_| DMatrix::zeros(n, n)).collect();
         let na = self.active.len();
         self.cache.s1 = DMatrix::zeros(n, 2 * na * n);
         self.cache.s2 = DMatrix::zeros(n, na * (na + 1) / 2 * n);
-        self.cache.s1_cols = Vec::with_capacity(self.cache.s1.ncols());
-        self.cache.s2_cols = Vec::with_capacity(self.cache.s2.ncols());
+        self.cache.s1_p = Packed::with_capacity(n, self.cache.s1.ncols());
+        self.cache.s2_p = Packed::with_capacity(n, self.cache.s2.ncols());
+        self.cache.f_p = (0..kk).map(|_| Packed::with_capacity(n, n)).collect();
         self.zz1 = DVector::zeros(2 * na * n);
         self.zz2 = DVector::zeros(na * (na + 1) / 2 * n);
         self.cache.c_ref = vec![0.0; kk];
@@ -277,10 +309,29 @@ impl CachedExp {
         let na = self.active.len();
         for j in 0..na {
             let k = self.active[j];
-            // [[hÃ, hB_k, 0], [0, hÃ, I], [0, 0, hÃ]]: blocks (1,2), (1,3) = F_k, G_k
-            self.pk.zip_apply(&self.terms[k], |x, y| *x = h * y);
-            if !self.blocks.exp(&self.pk, Second::Identity, &mut self.cache.f[k], &mut self.cache.g[k]) {
-                return Err(bad);
+            if let Some(col) = self.forcing[k] {
+                // exp([[hÃ, p, 0], [0, 0, 1], [0, 0, 0]]): columns n, n+1 = φ₁ p, φ₂ p
+                self.mphi.fill(0.0);
+                self.mphi.view_mut((0, 0), (n, n)).copy_from(&self.mtmp);
+                for i in 0..n {
+                    self.mphi[(i, n)] = h * self.terms[k][(i, col)];
+                }
+                self.mphi[(n, n + 1)] = 1.0;
+                if !exp_balanced(&mut self.phi, &mut self.mphi, &mut self.ephi, &mut self.d_phi) {
+                    return Err(bad);
+                }
+                self.cache.f[k].fill(0.0);
+                self.cache.g[k].fill(0.0);
+                for i in 0..n {
+                    self.cache.f[k][(i, col)] = self.ephi[(i, n)];
+                    self.cache.g[k][(i, col)] = self.ephi[(i, n + 1)];
+                }
+            } else {
+                // [[hÃ, hB_k, 0], [0, hÃ, I], [0, 0, hÃ]]: blocks (1,2), (1,3) = F_k, G_k
+                self.pk.zip_apply(&self.terms[k], |x, y| *x = h * y);
+                if !self.blocks.exp(&self.pk, Second::Identity, &mut self.cache.f[k], &mut self.cache.g[k]) {
+                    return Err(bad);
+                }
             }
             self.cache.s1.view_mut((0, 2 * j * n), (n, n)).copy_from(&self.cache.f[k]);
             self.cache.s1.view_mut((0, (2 * j + 1) * n), (n, n)).copy_from(&self.cache.g[k]);
@@ -291,11 +342,16 @@ impl CachedExp {
         // with B = B_k + B_l (minus W_kk and W_ll).
         for j1 in 0..na {
             let k = self.active[j1];
+            let b = pair_index(na, j1, j1);
+            if self.forcing[k].is_some() {
+                // B_k B_k = 0 (its column j meets its zero row j)
+                self.cache.s2.view_mut((0, b * n), (n, n)).fill(0.0);
+                continue;
+            }
             self.pk.zip_apply(&self.terms[k], |x, y| *x = h * y);
             if !self.blocks.exp(&self.pk, Second::Same, &mut self.x12, &mut self.x13) {
                 return Err(bad);
             }
-            let b = pair_index(na, j1, j1);
             self.cache.s2.view_mut((0, b * n), (n, n)).copy_from(&self.x13);
         }
         for j1 in 0..na {
@@ -317,9 +373,12 @@ impl CachedExp {
                 }
             }
         }
-        nonzero_columns(&self.cache.e, &mut self.cache.e_cols);
-        nonzero_columns(&self.cache.s1, &mut self.cache.s1_cols);
-        nonzero_columns(&self.cache.s2, &mut self.cache.s2_cols);
+        self.cache.e_p.pack(&self.cache.e);
+        self.cache.s1_p.pack(&self.cache.s1);
+        self.cache.s2_p.pack(&self.cache.s2);
+        for &k in &self.active {
+            self.cache.f_p[k].pack(&self.cache.f[k]);
+        }
         self.cache.valid = true;
         Ok(())
     }
@@ -387,13 +446,14 @@ impl CachedExp {
 
     /// Weighted RMS norm of v (first dim components) with weights from y0, y1.
     fn wnorm(&self, v: &DVector<f64>, y1: &DVector<f64>) -> f64 {
+        let (atol, rtol) = (self.state.tol.atol, self.state.tol.rtol);
+        let dim = self.state.dim();
         let mut s = 0.0;
-        for i in 0..self.state.dim() {
-            let sc = self.state.tol.atol + self.state.tol.rtol * self.state.y[i].abs().max(y1[i].abs());
-            let r = v[i] / sc;
+        for ((&vi, &y0), &y1) in v.as_slice()[..dim].iter().zip(&self.state.y).zip(&y1.as_slice()[..dim]) {
+            let r = vi / (atol + rtol * y0.abs().max(y1.abs()));
             s += r * r;
         }
-        (s / self.state.dim().max(1) as f64).sqrt()
+        (s / dim.max(1) as f64).sqrt()
     }
 
     /// One step of length h from (t, y) with the current cache into z1;
@@ -401,11 +461,9 @@ impl CachedExp {
     /// δc_k(t + σh) = a + bσ + dσ² through the three values.
     fn step(&mut self) -> f64 {
         let n = self.state.dim() + 1;
-        for i in 0..self.state.dim() {
-            self.z[i] = self.state.y[i];
-        }
+        self.z.as_mut_slice()[..n - 1].copy_from_slice(&self.state.y);
         self.z[n - 1] = 1.0;
-        gemv_columns(&mut self.z1, &self.cache.e, &self.z, &self.cache.e_cols);
+        self.cache.e_p.gemv(&mut self.z1, &self.z);
         // δc_k(t₀ + σh) ≈ α + βσ, the L2 projection on linear functions of
         // the quadratic through c(t₀), c(t₀ + h/2), c(t₀ + h): β = the secant,
         // α = c(t₀) − c^r + ⅔ (c_mid − secant mid); same mean and first moment
@@ -416,12 +474,10 @@ impl CachedExp {
             let b = self.c1[k] - self.c0[k];
             for (m, coef) in [a, b].into_iter().enumerate() {
                 let off = (2 * j + m) * n;
-                for i in 0..n {
-                    self.zz1[off + i] = coef * self.z[i];
-                }
+                scaled(&mut self.zz1.as_mut_slice()[off..off + n], coef, self.z.as_slice());
             }
         }
-        gemv_columns(&mut self.p, &self.cache.s1, &self.zz1, &self.cache.s1_cols);
+        self.cache.s1_p.gemv(&mut self.p, &self.zz1);
         // the linear model's miss at σ = ¼, ¾ (curvature, a kink or faster
         // change of the coefficients inside the step) times the size of its
         // effect
@@ -433,25 +489,23 @@ impl CachedExp {
             let miss = (self.cq1[k] - (base + 0.25 * b)).abs().max((self.cq3[k] - (base + 0.75 * b)).abs());
             let scale = self.c0[k].abs() + self.c1[k].abs() + self.cm[k].abs();
             if miss > 1e-12 * scale {
-                gemv(&mut self.v, &self.cache.f[k], &self.z);
+                self.cache.f_p[k].gemv(&mut self.v, &self.z);
                 model_err += miss * self.wnorm(&self.v, &self.z1);
             }
         }
         // second order Σ_kl m_k m_l W_kl z with δc at its mean m = α + β/2
-        self.z1 += &self.p;
+        add_to(self.z1.as_mut_slice(), self.p.as_slice());
         let na = self.active.len();
         for j1 in 0..na {
             let mk = self.mean_dev(self.active[j1]);
             for j2 in j1..na {
                 let coef = mk * self.mean_dev(self.active[j2]);
                 let off = pair_index(na, j1, j2) * n;
-                for i in 0..n {
-                    self.zz2[off + i] = coef * self.z[i];
-                }
+                scaled(&mut self.zz2.as_mut_slice()[off..off + n], coef, self.z.as_slice());
             }
         }
-        gemv_columns(&mut self.second, &self.cache.s2, &self.zz2, &self.cache.s2_cols);
-        self.z1 += &self.second;
+        self.cache.s2_p.gemv(&mut self.second, &self.zz2);
+        add_to(self.z1.as_mut_slice(), self.second.as_slice());
         self.wnorm(&self.second, &self.z1) + model_err
     }
 
@@ -592,9 +646,8 @@ impl CachedExp {
                 }
                 continue;
             }
-            for i in 0..self.state.dim() {
-                self.state.y[i] = self.z1[i];
-            }
+            let dim = self.state.dim();
+            self.state.y.copy_from_slice(&self.z1.as_slice()[..dim]);
             self.state.t = t1;
             self.state.stats.steps_accepted += 1;
             self.since_rebuild += 1;
@@ -619,6 +672,20 @@ impl CachedExp {
             }
         }
         Ok(())
+    }
+}
+
+/// y += x.
+fn add_to(y: &mut [f64], x: &[f64]) {
+    for (a, &b) in y.iter_mut().zip(x) {
+        *a += b;
+    }
+}
+
+/// dst = c x.
+fn scaled(dst: &mut [f64], c: f64, x: &[f64]) {
+    for (d, &v) in dst.iter_mut().zip(x) {
+        *d = c * v;
     }
 }
 
@@ -893,6 +960,38 @@ mod tests {
         assert!(ce.state.stats.steps_accepted >= 1000);
         // ω² moves the stiffness by 7 % here; still most calls reuse a cache
         assert!(ce.rebuilds < 250, "{} rebuilds in 1000 calls", ce.rebuilds);
+    }
+
+    /// A hub acceleration that only forces (B_3 one column, through the
+    /// augmented 1) takes the φ-function path: its F, G, W blocks equal the
+    /// general Van Loan blocks to round-off, and W_33 is zero.
+    #[test]
+    fn forcing_terms_equal_the_general_blocks() {
+        let mut sys = Spun::new(4.0, 3.0);
+        sys.b[3][(2, 1)] = 0.0;
+        let mut ce = CachedExp::new(4, tol(1e-8));
+        ce.reset(0.0, &[1e-3, 0.0, 0.0, 2e-3]);
+        ce.load_terms(&mut sys).unwrap();
+        assert_eq!(ce.forcing, vec![None, None, None, Some(4)]);
+        for h in [1e-4, 1e-3, 2e-2] {
+            ce.cache.c_ref.copy_from_slice(&[1.0, 3.0, 9.0, 40.0]);
+            ce.rebuild(h).unwrap();
+            let (s1, s2) = (ce.cache.s1.clone(), ce.cache.s2.clone());
+            let forcing = std::mem::replace(&mut ce.forcing, vec![None; 4]);
+            ce.rebuild(h).unwrap();
+            ce.forcing = forcing;
+            let rel = |a: &DMatrix<f64>, b: &DMatrix<f64>| (a - b).amax() / b.amax();
+            assert!(rel(&s1, &ce.cache.s1) < 1e-12, "h {h}: F, G differ by {:.2e}", rel(&s1, &ce.cache.s1));
+            assert!(rel(&s2, &ce.cache.s2) < 1e-12, "h {h}: W differ by {:.2e}", rel(&s2, &ce.cache.s2));
+            let (n, na) = (5, ce.active.len());
+            let j3 = ce.active.iter().position(|&k| k == 3).unwrap();
+            let w33 = ce.cache.s2.view((0, pair_index(na, j3, j3) * n), (n, n)).amax();
+            assert!(
+                w33 <= 1e-11 * ce.cache.s2.amax(),
+                "W_33 from the general blocks: {w33:.2e} of {:.2e}",
+                ce.cache.s2.amax()
+            );
+        }
     }
 
     /// save → restore continues bit for bit (the cache is rebuilt from the

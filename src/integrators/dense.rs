@@ -86,91 +86,149 @@ fn gemm_slices(c: &mut [f64], m: usize, alpha: f64, a: &[f64], k: usize, b: &[f6
 pub(crate) fn gemv(y: &mut DVector<f64>, a: &DMatrix<f64>, x: &DVector<f64>) {
     let (m, k) = a.shape();
     assert!(x.len() == k && y.len() == m, "gemv: shapes");
-    gemv_slices(y.as_mut_slice(), a.as_slice(), x.as_slice(), None);
-}
-
-/// y = Σ_{j ∈ cols} a[:, j] x_j, in the order of `cols`: [`gemv`] over the
-/// columns [`nonzero_columns`] lists, the others being zero (the same
-/// result up to the sign of zero entries).
-pub(crate) fn gemv_columns(y: &mut DVector<f64>, a: &DMatrix<f64>, x: &DVector<f64>, cols: &[u32]) {
-    let (m, k) = a.shape();
-    assert!(x.len() == k && y.len() == m && cols.iter().all(|&j| (j as usize) < k), "gemv_columns: shapes");
-    gemv_slices(y.as_mut_slice(), a.as_slice(), x.as_slice(), Some(cols));
-}
-
-/// The indices of the columns of `a` with a nonzero entry, into `cols`
-/// (cleared first; no allocation once its capacity is `a.ncols()`).
-pub(crate) fn nonzero_columns(a: &DMatrix<f64>, cols: &mut Vec<u32>) {
-    cols.clear();
-    cols.extend((0..a.ncols()).filter(|&j| a.column(j).iter().any(|&v| v != 0.0)).map(|j| j as u32));
-}
-
-/// The columns a product runs over: all, or a list.
-#[derive(Clone)]
-enum Columns<'a> {
-    All(std::ops::Range<usize>),
-    Listed(std::slice::Iter<'a, u32>),
-}
-
-impl Iterator for Columns<'_> {
-    type Item = usize;
-    fn next(&mut self) -> Option<usize> {
-        match self {
-            Columns::All(r) => r.next(),
-            Columns::Listed(l) => l.next().map(|&j| j as usize),
-        }
-    }
+    gemv_slices(y.as_mut_slice(), a.as_slice(), x.as_slice());
 }
 
 /// Rows in blocks of 16, 8 and 4 held in registers over all the columns
 /// (independent sums, so the additions do not wait on each other), then
 /// the last rows; every entry summed over the columns in order.
 #[multiversion::multiversion(targets("x86_64+avx2"))]
-fn gemv_slices(y: &mut [f64], a: &[f64], x: &[f64], cols: Option<&[u32]>) {
+fn gemv_slices(y: &mut [f64], a: &[f64], x: &[f64]) {
     let m = y.len();
-    let columns = match cols {
-        None => Columns::All(0..x.len()),
-        Some(c) => Columns::Listed(c.iter()),
-    };
     let mut i0 = 0;
     while i0 + 16 <= m {
-        gemv_rows::<16>(&mut y[i0..i0 + 16], a, x, i0, m, columns.clone());
+        gemv_rows::<16>(&mut y[i0..i0 + 16], a, m, i0, x.iter().copied().enumerate());
         i0 += 16;
     }
-    if i0 + 8 <= m {
-        gemv_rows::<8>(&mut y[i0..i0 + 8], a, x, i0, m, columns.clone());
-        i0 += 8;
-    }
-    if i0 + 4 <= m {
-        gemv_rows::<4>(&mut y[i0..i0 + 4], a, x, i0, m, columns.clone());
-        i0 += 4;
-    }
-    match m - i0 {
-        3 => gemv_rows::<3>(&mut y[i0..], a, x, i0, m, columns),
-        2 => gemv_rows::<2>(&mut y[i0..], a, x, i0, m, columns),
-        1 => gemv_rows::<1>(&mut y[i0..], a, x, i0, m, columns),
-        _ => {}
+    for b in [8, 4, 2, 1] {
+        if i0 + b <= m {
+            let yb = &mut y[i0..i0 + b];
+            let cols = x.iter().copied().enumerate();
+            match b {
+                8 => gemv_rows::<8>(yb, a, m, i0, cols),
+                4 => gemv_rows::<4>(yb, a, m, i0, cols),
+                2 => gemv_rows::<2>(yb, a, m, i0, cols),
+                _ => gemv_rows::<1>(yb, a, m, i0, cols),
+            }
+            i0 += b;
+        }
     }
 }
 
-/// y = rows i0 .. i0 + B of a (column-major, m rows) times x over `cols`
-/// (zero when there is none).
+/// y = rows i0 .. i0 + B of Σ_(j, x_j) a[:, j] x_j over `cols` (a
+/// column-major with leading dimension ld; zero when there is no column),
+/// the sums in the order of `cols`.
 #[inline(always)]
-fn gemv_rows<const B: usize>(y: &mut [f64], a: &[f64], x: &[f64], i0: usize, m: usize, mut cols: Columns<'_>) {
+fn gemv_rows<const B: usize>(
+    y: &mut [f64],
+    a: &[f64],
+    ld: usize,
+    i0: usize,
+    mut cols: impl Iterator<Item = (usize, f64)>,
+) {
     let mut acc = [0.0f64; B];
-    if let Some(j) = cols.next() {
-        let (col, xj) = (&a[j * m + i0..j * m + i0 + B], x[j]);
+    if let Some((j, xj)) = cols.next() {
+        let col = &a[j * ld + i0..j * ld + i0 + B];
         for r in 0..B {
             acc[r] = col[r] * xj;
         }
-        for j in cols {
-            let (col, xj) = (&a[j * m + i0..j * m + i0 + B], x[j]);
+        for (j, xj) in cols {
+            let col = &a[j * ld + i0..j * ld + i0 + B];
             for r in 0..B {
                 acc[r] += col[r] * xj;
             }
         }
     }
     y.copy_from_slice(&acc);
+}
+
+/// The nonzero columns of a matrix packed side by side, rows padded to a
+/// multiple of 4, for products that skip the zero columns: y = Σ_c a[:, c]
+/// x_c over the nonzero columns, in their order (equal to [`gemv`] up to
+/// the sign of zero entries). [`Packed::pack`] allocates nothing once the
+/// capacity holds the matrix.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Packed {
+    rows: usize,
+    ld: usize,
+    cols: Vec<u32>,
+    data: Vec<f64>,
+}
+
+impl Packed {
+    /// Room for `rows` × `cols` matrices.
+    pub(crate) fn with_capacity(rows: usize, cols: usize) -> Packed {
+        let ld = rows.div_ceil(4) * 4;
+        Packed { rows, ld, cols: Vec::with_capacity(cols), data: Vec::with_capacity(ld * cols) }
+    }
+
+    pub(crate) fn pack(&mut self, a: &DMatrix<f64>) {
+        let (m, k) = a.shape();
+        self.rows = m;
+        self.ld = m.div_ceil(4) * 4;
+        self.cols.clear();
+        self.data.clear();
+        for j in 0..k {
+            let c = a.column(j);
+            if c.iter().any(|&v| v != 0.0) {
+                self.cols.push(j as u32);
+                self.data.extend(c.iter());
+                self.data.extend(std::iter::repeat_n(0.0, self.ld - m));
+            }
+        }
+    }
+
+    /// Number of nonzero columns.
+    #[cfg(test)]
+    pub(crate) fn columns(&self) -> usize {
+        self.cols.len()
+    }
+
+    /// y = a x over the packed columns (x of the unpacked width).
+    pub(crate) fn gemv(&self, y: &mut DVector<f64>, x: &DVector<f64>) {
+        assert!(
+            y.len() == self.rows && self.cols.last().is_none_or(|&j| (j as usize) < x.len()),
+            "Packed::gemv: shapes"
+        );
+        packed_gemv(y.as_mut_slice(), self, x.as_slice());
+    }
+}
+
+/// [`Packed::gemv`]: all the (padded) rows in registers at once up to 32
+/// rows, in blocks of 16 and 4 beyond.
+#[multiversion::multiversion(targets("x86_64+avx2"))]
+fn packed_gemv(y: &mut [f64], p: &Packed, x: &[f64]) {
+    let (ld, m) = (p.ld, p.rows);
+    let cols = || p.cols.iter().enumerate().map(|(c, &j)| (c, x[j as usize]));
+    let mut full = [0.0f64; 32];
+    if ld <= 32 {
+        let yb = &mut full[..ld];
+        match ld {
+            4 => gemv_rows::<4>(yb, &p.data, ld, 0, cols()),
+            8 => gemv_rows::<8>(yb, &p.data, ld, 0, cols()),
+            12 => gemv_rows::<12>(yb, &p.data, ld, 0, cols()),
+            16 => gemv_rows::<16>(yb, &p.data, ld, 0, cols()),
+            20 => gemv_rows::<20>(yb, &p.data, ld, 0, cols()),
+            24 => gemv_rows::<24>(yb, &p.data, ld, 0, cols()),
+            28 => gemv_rows::<28>(yb, &p.data, ld, 0, cols()),
+            32 => gemv_rows::<32>(yb, &p.data, ld, 0, cols()),
+            _ => {}
+        }
+        y.copy_from_slice(&full[..m]);
+        return;
+    }
+    let mut i0 = 0;
+    while i0 < ld {
+        let b = if i0 + 16 <= ld { 16 } else { 4 };
+        if b == 16 {
+            gemv_rows::<16>(&mut full[..16], &p.data, ld, i0, cols());
+        } else {
+            gemv_rows::<4>(&mut full[..4], &p.data, ld, i0, cols());
+        }
+        let take = b.min(m.saturating_sub(i0));
+        y[i0..i0 + take].copy_from_slice(&full[..take]);
+        i0 += b;
+    }
 }
 
 /// Diagonal balancing by exact powers of two (Parlett & Reinsch 1969, the
@@ -304,12 +362,12 @@ mod tests {
             for j in (0..k).filter(|j| j % 3 == 1) {
                 az.column_mut(j).fill(0.0);
             }
-            let mut cols = Vec::with_capacity(k);
-            nonzero_columns(&az, &mut cols);
-            assert_eq!(cols, (0..k as u32).filter(|j| j % 3 != 1).collect::<Vec<_>>());
-            gemv_columns(&mut y, &az, &x, &cols);
+            let mut packed = Packed::with_capacity(m, k);
+            packed.pack(&az);
+            assert_eq!(packed.columns(), (0..k).filter(|j| j % 3 != 1).count());
+            packed.gemv(&mut y, &x);
             want.gemv(1.0, &az, &x, 0.0);
-            assert!(y.iter().zip(want.iter()).all(|(u, v)| u == v), "gemv_columns {m}x{k}");
+            assert!(y.iter().zip(want.iter()).all(|(u, v)| u == v), "packed {m}x{k}: {y} vs {want}");
         }
     }
 
