@@ -324,13 +324,7 @@ mod tests {
     /// blocking, zeros in b (skipped terms), α, β ∉ {0, 1}.
     #[test]
     fn products_match_nalgebra_bit_for_bit() {
-        let mut seed = 99u64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed % 20000) as f64 / 7919.0 - 1.3
-        };
+        let mut rnd = crate::integrators::test_systems::uniform(99, -1.3);
         for (m, k, n) in
             [(1, 1, 1), (5, 3, 4), (7, 9, 5), (19, 19, 19), (19, 114, 3), (57, 57, 57), (3, 8, 11), (4, 0, 2)]
         {

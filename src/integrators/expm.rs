@@ -44,6 +44,8 @@ pub struct Expm {
     u: DMatrix<f64>,
     v: DMatrix<f64>,
     t: DMatrix<f64>,
+    w: DMatrix<f64>,
+    t2: DMatrix<f64>,
     lu: DenseLu<f64>,
 }
 
@@ -61,7 +63,7 @@ pub(crate) fn one_norm(m: &DMatrix<f64>) -> f64 {
 impl Expm {
     pub fn new(n: usize) -> Self {
         let z = || DMatrix::zeros(n, n);
-        Expm { n, a: z(), a2: z(), a4: z(), a6: z(), u: z(), v: z(), t: z(), lu: DenseLu::new(n) }
+        Expm { n, a: z(), a2: z(), a4: z(), a6: z(), u: z(), v: z(), t: z(), w: z(), t2: z(), lu: DenseLu::new(n) }
     }
 
     /// out = exp(m). Returns false if the Padé denominator is singular
@@ -140,36 +142,62 @@ impl Expm {
     }
 
     fn pade13(&mut self) {
-        let n = self.n;
-        let b = &B13;
-        gemm(&mut self.a2, 1.0, &self.a, &self.a, 0.0);
-        gemm(&mut self.a4, 1.0, &self.a2, &self.a2, 0.0);
-        gemm(&mut self.a6, 1.0, &self.a4, &self.a2, 0.0);
-        // U = A [A6 (b13 A6 + b11 A4 + b9 A2) + b7 A6 + b5 A4 + b3 A2 + b1 I]
-        self.t.copy_from(&self.a6);
-        self.t *= b[13];
-        axpy_m(&mut self.t, b[11], &self.a4);
-        axpy_m(&mut self.t, b[9], &self.a2);
-        gemm(&mut self.v, 1.0, &self.a6, &self.t, 0.0);
-        axpy_m(&mut self.v, b[7], &self.a6);
-        axpy_m(&mut self.v, b[5], &self.a4);
-        axpy_m(&mut self.v, b[3], &self.a2);
-        for i in 0..n {
-            self.v[(i, i)] += b[1];
-        }
-        gemm(&mut self.u, 1.0, &self.a, &self.v, 0.0);
-        // V = A6 (b12 A6 + b10 A4 + b8 A2) + b6 A6 + b4 A4 + b2 A2 + b0 I
-        self.t.copy_from(&self.a6);
-        self.t *= b[12];
-        axpy_m(&mut self.t, b[10], &self.a4);
-        axpy_m(&mut self.t, b[8], &self.a2);
-        gemm(&mut self.v, 1.0, &self.a6, &self.t, 0.0);
-        axpy_m(&mut self.v, b[6], &self.a6);
-        axpy_m(&mut self.v, b[4], &self.a4);
-        axpy_m(&mut self.v, b[2], &self.a2);
-        for i in 0..n {
-            self.v[(i, i)] += b[0];
-        }
+        let p = Pade13 {
+            a2: &mut self.a2,
+            a4: &mut self.a4,
+            a6: &mut self.a6,
+            t1: &mut self.t,
+            w: &mut self.w,
+            t2: &mut self.t2,
+            v: &mut self.v,
+        };
+        pade13_parts(&self.a, p);
+        // U = A W
+        gemm(&mut self.u, 1.0, &self.a, &self.w, 0.0);
+    }
+}
+
+/// Work space of [`pade13_parts`].
+pub(crate) struct Pade13<'a> {
+    pub a2: &'a mut DMatrix<f64>,
+    pub a4: &'a mut DMatrix<f64>,
+    pub a6: &'a mut DMatrix<f64>,
+    pub t1: &'a mut DMatrix<f64>,
+    pub w: &'a mut DMatrix<f64>,
+    pub t2: &'a mut DMatrix<f64>,
+    pub v: &'a mut DMatrix<f64>,
+}
+
+/// The pieces of the degree-13 Padé approximant r = (V − U)⁻¹ (V + U) of
+/// exp(A) (Higham 2005), U = A W:
+/// A², A⁴, A⁶; T1 = b13 A6 + b11 A4 + b9 A2, W = A6 T1 + b7 A6 + b5 A4 +
+/// b3 A2 + b1 I; T2 = b12 A6 + b10 A4 + b8 A2, V = A6 T2 + b6 A6 + b4 A4 +
+/// b2 A2 + b0 I. Shared by [`Expm`] and the Van Loan blocks, which keep T1,
+/// W and T2 for the off-diagonal products.
+pub(crate) fn pade13_parts(a: &DMatrix<f64>, p: Pade13<'_>) {
+    let b = &B13;
+    gemm(p.a2, 1.0, a, a, 0.0);
+    gemm(p.a4, 1.0, p.a2, p.a2, 0.0);
+    gemm(p.a6, 1.0, p.a4, p.a2, 0.0);
+    let powers = [&*p.a6, &*p.a4, &*p.a2];
+    pade13_sum(p.t1, p.w, powers, [b[13], b[11], b[9], b[7], b[5], b[3], b[1]]);
+    pade13_sum(p.t2, p.v, powers, [b[12], b[10], b[8], b[6], b[4], b[2], b[0]]);
+}
+
+/// t = c₀ A6 + c₁ A4 + c₂ A2, out = A6 t + c₃ A6 + c₄ A4 + c₅ A2 + c₆ I
+/// (`powers` = [A6, A4, A2]).
+fn pade13_sum(t: &mut DMatrix<f64>, out: &mut DMatrix<f64>, powers: [&DMatrix<f64>; 3], c: [f64; 7]) {
+    let [a6, a4, a2] = powers;
+    t.copy_from(a6);
+    *t *= c[0];
+    axpy_m(t, c[1], a4);
+    axpy_m(t, c[2], a2);
+    gemm(out, 1.0, a6, t, 0.0);
+    axpy_m(out, c[3], a6);
+    axpy_m(out, c[4], a4);
+    axpy_m(out, c[5], a2);
+    for i in 0..out.nrows() {
+        out[(i, i)] += c[6];
     }
 }
 

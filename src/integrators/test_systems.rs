@@ -2,6 +2,17 @@
 
 use super::{Integrator, OdeSystem, SavedErk, SavedIntegrator, MAX_SAVED_COUNT};
 
+/// Reproducible pseudo-random numbers in [lo, lo + 2) (xorshift64), for the
+/// dense-kernel tests' matrices.
+pub(crate) fn uniform(mut seed: u64, lo: f64) -> impl FnMut() -> f64 {
+    move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed % 20000) as f64 / 10000.0 + lo
+    }
+}
+
 /// y' = λ y
 pub(crate) struct Linear {
     pub lambda: f64,

@@ -8,9 +8,10 @@
 //! X₁₃ = ∫∫_{0<r<s<1} e^{(1−s)A} P e^{(s−r)A} Q e^{rA} dr ds,
 //! ```
 //!
-//! (with Q = I, X₁₃ = ∫₀¹ e^{(1−s)A} P e^{sA} (1 − s) ds). The cached
-//! exponential ([`super::CachedExp`]) needs X₁₂ and X₁₃ of ten such
-//! matrices per rebuild, all with the same A.
+//! (with Q = I, X₁₃ = ∫₀¹ e^{(1−s)A} P e^{sA} s ds). The cached
+//! exponential ([`super::CachedExp`]) needs X₁₂ and X₁₃ of several such
+//! matrices per rebuild (its F_k, G_k and second-order W), all with the
+//! same A.
 //!
 //! **Method.** Scaling and squaring with the degree-13 Padé approximant, as
 //! [`super::expm::Expm`] (Higham 2005), done on the blocks: a product of
@@ -27,7 +28,7 @@
 
 use super::dense::{balance, gemm};
 use super::dense_lu::DenseLu;
-use super::expm::{axpy_m, one_norm, B13, THETA13};
+use super::expm::{axpy_m, one_norm, pade13_parts, Pade13, B13, THETA13};
 use nalgebra::DMatrix;
 
 /// The second off-diagonal block Q.
@@ -180,35 +181,18 @@ impl VanLoan {
         let nu = 2.0 * self.norm;
         self.squarings = if nu > THETA13 { (nu / THETA13).log2().ceil().max(0.0) as u32 } else { 0 };
         self.a *= 0.5f64.powi(self.squarings as i32);
-        let b = &B13;
-        gemm(&mut self.a2, 1.0, &self.a, &self.a, 0.0);
-        gemm(&mut self.a4, 1.0, &self.a2, &self.a2, 0.0);
-        gemm(&mut self.a6, 1.0, &self.a4, &self.a2, 0.0);
-        // T1 = b13 A6 + b11 A4 + b9 A2, W = A6 T1 + b7 A6 + b5 A4 + b3 A2 + b1 I, U = A W
-        self.t1.copy_from(&self.a6);
-        self.t1 *= b[13];
-        axpy_m(&mut self.t1, b[11], &self.a4);
-        axpy_m(&mut self.t1, b[9], &self.a2);
-        gemm(&mut self.w, 1.0, &self.a6, &self.t1, 0.0);
-        axpy_m(&mut self.w, b[7], &self.a6);
-        axpy_m(&mut self.w, b[5], &self.a4);
-        axpy_m(&mut self.w, b[3], &self.a2);
-        for i in 0..n {
-            self.w[(i, i)] += b[1];
-        }
-        // T2 = b12 A6 + b10 A4 + b8 A2, V = A6 T2 + b6 A6 + b4 A4 + b2 A2 + b0 I
-        self.t2.copy_from(&self.a6);
-        self.t2 *= b[12];
-        axpy_m(&mut self.t2, b[10], &self.a4);
-        axpy_m(&mut self.t2, b[8], &self.a2);
-        // V into r, U into tmp; the denominator V − U, the quotient (V − U)⁻¹ (V + U)
-        gemm(&mut self.r, 1.0, &self.a6, &self.t2, 0.0);
-        axpy_m(&mut self.r, b[6], &self.a6);
-        axpy_m(&mut self.r, b[4], &self.a4);
-        axpy_m(&mut self.r, b[2], &self.a2);
-        for i in 0..n {
-            self.r[(i, i)] += b[0];
-        }
+        // the diagonal blocks: T1, W, T2 kept for the off-diagonal products,
+        // V into r, U = A W into tmp
+        let p = Pade13 {
+            a2: &mut self.a2,
+            a4: &mut self.a4,
+            a6: &mut self.a6,
+            t1: &mut self.t1,
+            w: &mut self.w,
+            t2: &mut self.t2,
+            v: &mut self.r,
+        };
+        pade13_parts(&self.a, p);
         gemm(&mut self.tmp, 1.0, &self.a, &self.w, 0.0);
         {
             let den = self.lu.matrix_mut();
@@ -402,13 +386,7 @@ mod tests {
     /// plate-like ones with ω h from 0.03 to 30 (balancing, ε scaling).
     #[test]
     fn blocks_equal_the_dense_exponential() {
-        let mut seed = 4242u64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed % 20000) as f64 / 10000.0 - 1.0
-        };
+        let mut rnd = crate::integrators::test_systems::uniform(4242, -1.0);
         let mut cases = Vec::new();
         for scale in [1e-3, 0.3, 2.0, 9.0, 40.0] {
             let n = 6;
