@@ -239,10 +239,10 @@ impl Default for Solver {
 /// The relative tolerance of a level when the configuration names none:
 /// 1e-8, except 1e-10 at the nonlinear level. There the Jacobi integral is
 /// quartic in q and DOP853's error in it accumulates secularly: at A/h = 5
-/// over 1e4 periods it drifts 4.8e-5 of itself at 1e-8 and 5.0e-7 at
-/// 1e-10, for 1.5× the work (docs/hard_cases.md). Level full, already the
-/// dearest, keeps 1e-8: it drifts alike (2.5e-5 over 2000 periods at 1e-8,
-/// 2.2e-7 at 1e-10 for 1.7× the work), so long large-amplitude runs there
+/// over 1e4 periods it drifts 6.1e-5 of itself at 1e-8 and 8.7e-7 at
+/// 1e-10, for 1.7× the right-hand sides (docs/hard_cases.md). Level full,
+/// already the dearest, keeps 1e-8: it drifts alike (6.9e-6 over 2000
+/// periods at 1e-8, 6.1e-8 at 1e-10 for 1.7× the work), so long large-amplitude runs there
 /// want 1e-10 named in the configuration.
 pub fn default_rtol(level: Level) -> f64 {
     match level {
