@@ -1,6 +1,8 @@
-//! Dense-matrix kernels of the exponential integrators (expm, magnus,
-//! cexp): a product that does not allocate and the diagonal balancing that
-//! precedes an exponential.
+//! Dense-matrix kernels of the exponential integrators (expm, van_loan,
+//! magnus, cexp): products that do not allocate (gemm, gemv, and the
+//! product over a matrix's packed nonzero columns, each compiled also for
+//! AVX2 and chosen at run time) and the diagonal balancing that precedes an
+//! exponential.
 
 use nalgebra::{DMatrix, DVector};
 
