@@ -73,7 +73,6 @@ struct Cache {
     c_ref: Vec<f64>,
     e: DMatrix<f64>,
     f: Vec<DMatrix<f64>>,
-    g: Vec<DMatrix<f64>>,
     /// [F_k G_k …] over the active k and [W_kk, W_kl + W_lk …] over the active pairs,
     /// side by side: the first- and second-order terms as one
     /// matrix–vector product each.
@@ -117,8 +116,8 @@ pub struct CachedExp {
     small: Expm,
     /// The F_k, G_k, W_kl blocks: Van Loan's exponentials about hÃ_r.
     blocks: VanLoan,
-    /// h B_k (or h (B_k + B_l)); the blocks (1,2) (not kept) and (1,3)
-    /// of the second-order exponentials.
+    /// h B_k (or h (B_k + B_l)); scratch for the blocks (1,2) (not kept)
+    /// and (1,3) (G_k or W, copied into s1, s2).
     pk: DMatrix<f64>,
     x12: DMatrix<f64>,
     x13: DMatrix<f64>,
@@ -142,7 +141,6 @@ pub struct CachedExp {
     second: DVector<f64>,
     zz1: DVector<f64>,
     zz2: DVector<f64>,
-    u: Vec<DVector<f64>>,
     /// Accepted steps in a row with a small error (to let the step limit `state.h` grow).
     quiet: u32,
     /// Accepted steps since the last rebuild.
@@ -176,7 +174,6 @@ impl CachedExp {
                 c_ref: Vec::new(),
                 e: DMatrix::zeros(n, n),
                 f: Vec::new(),
-                g: Vec::new(),
                 s1: DMatrix::zeros(0, 0),
                 s2: DMatrix::zeros(0, 0),
                 e_p: Packed::with_capacity(n, n),
@@ -213,7 +210,6 @@ impl CachedExp {
             second: DVector::zeros(n),
             zz1: DVector::zeros(0),
             zz2: DVector::zeros(0),
-            u: Vec::new(),
             quiet: 0,
             since_rebuild: 0,
             rival_per_rho: 0.0,
@@ -254,7 +250,6 @@ impl CachedExp {
             })
             .collect();
         self.cache.f = (0..kk).map(|_| DMatrix::zeros(n, n)).collect();
-        self.cache.g = (0..kk).map(|_| DMatrix::zeros(n, n)).collect();
         let na = self.active.len();
         self.cache.s1 = DMatrix::zeros(n, 2 * na * n);
         self.cache.s2 = DMatrix::zeros(n, na * (na + 1) / 2 * n);
@@ -270,7 +265,6 @@ impl CachedExp {
         self.cq1 = vec![0.0; kk];
         self.cq3 = vec![0.0; kk];
         self.c_t = vec![0.0; kk];
-        self.u = (0..kk).map(|_| DVector::zeros(n)).collect();
         Ok(())
     }
 
@@ -283,7 +277,7 @@ impl CachedExp {
         }
     }
 
-    /// Compute E, E⁻¹, F_k, G_k for step h about the coefficients in
+    /// Compute E, F_k, G_k, W for step h about the coefficients in
     /// `cache.c_ref`. No allocation.
     fn rebuild(&mut self, h: f64) -> Result<(), IntegrationError> {
         let n = self.state.dim() + 1;
@@ -321,20 +315,20 @@ impl CachedExp {
                     return Err(bad);
                 }
                 self.cache.f[k].fill(0.0);
-                self.cache.g[k].fill(0.0);
+                self.x13.fill(0.0);
                 for i in 0..n {
                     self.cache.f[k][(i, col)] = self.ephi[(i, n)];
-                    self.cache.g[k][(i, col)] = self.ephi[(i, n + 1)];
+                    self.x13[(i, col)] = self.ephi[(i, n + 1)];
                 }
             } else {
                 // [[hÃ, hB_k, 0], [0, hÃ, I], [0, 0, hÃ]]: blocks (1,2), (1,3) = F_k, G_k
                 self.pk.zip_apply(&self.terms[k], |x, y| *x = h * y);
-                if !self.blocks.exp(&self.pk, Second::Identity, &mut self.cache.f[k], &mut self.cache.g[k]) {
+                if !self.blocks.exp(&self.pk, Second::Identity, &mut self.cache.f[k], &mut self.x13) {
                     return Err(bad);
                 }
             }
             self.cache.s1.view_mut((0, 2 * j * n), (n, n)).copy_from(&self.cache.f[k]);
-            self.cache.s1.view_mut((0, (2 * j + 1) * n), (n, n)).copy_from(&self.cache.g[k]);
+            self.cache.s1.view_mut((0, (2 * j + 1) * n), (n, n)).copy_from(&self.x13);
         }
         // W_kl = ∫∫_{r<s} e^{(h−s)Ã} B_k e^{(s−r)Ã} B_l e^{rÃ}: block (1,3) of
         // exp([[hÃ, hB_k, 0], [0, hÃ, hB_l], [0, 0, hÃ]]). The second-order term
