@@ -10,6 +10,9 @@
 //! - [`model`]: the plate model: assembly once per configuration, the
 //!   right-hand side of every model level, the outputs. No FFI.
 //! - [`hub`]: prescribed hub motion ω(t), ω̇(t).
+//! - `sparsity`: the round-off zeros of assembled matrices and the
+//!   block-diagonal structure they leave (the model's products, the
+//!   exponential integrator's modes).
 //! - [`drive`]: the hub drive, a DC motor with a PI speed controller
 //!   (armature, rotor with a naive or loop-free load coupling, friction,
 //!   energy accounting, setpoint profiles), its state and integrator. No FMI.
@@ -33,3 +36,4 @@ pub mod model;
 pub mod model_levels;
 pub mod quadrature;
 pub mod simulation;
+pub(crate) mod sparsity;

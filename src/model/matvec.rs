@@ -5,24 +5,12 @@
 //! make the mass, stiffness and centrifugal blocks (near) diagonal, and
 //! the parity of the modes about the plate's axes zeroes most couplings of
 //! the membrane. Such zeros come out of the assembly as round-off, not as
-//! exact zeros; [`MatVec::new`] treats an entry as zero when
-//! |a_ij| ≤ [`ZERO`]·√(max_k |a_ik| · max_k |a_kj|), a test that does not
-//! depend on the units or the normalisation of the coordinates (it is
-//! invariant under A → D₁ A D₂ with positive diagonal D₁, D₂), or when
-//! |a_ij| ≤ [`ROUND_OFF`]·max |A| (rows and columns that are zero by
-//! symmetry, whose own largest entry is round-off).
+//! exact zeros; [`MatVec::new`] keeps the entries of
+//! [`crate::sparsity::pattern`].
 
+use crate::sparsity::{components, pattern};
 use nalgebra::{DMatrix, DMatrixView, DVectorView, DVectorViewMut};
 use std::ops::Deref;
-
-/// Relative size below which an assembled entry is round-off of a zero.
-pub(crate) const ZERO: f64 = 1e-13;
-
-/// Relative size, to the largest entry of the matrix, below which an entry
-/// is round-off whatever its row and column: a row or column that is zero
-/// by symmetry holds round-off only, which the test relative to its own
-/// largest entry cannot tell from values.
-pub(crate) const ROUND_OFF: f64 = 1e-15;
 
 /// Compressed rows are used when at most this fraction of the entries is
 /// nonzero: an indexed multiply-add costs about twice a dense one.
@@ -80,45 +68,12 @@ fn contiguous_blocks(n: usize, keep: impl Fn(usize, usize) -> bool) -> Vec<(usiz
     out
 }
 
-/// The entries of `a` that are not round-off of a zero (see the module
-/// documentation).
-fn pattern(a: &DMatrix<f64>) -> DMatrix<bool> {
-    let (nr, nc) = a.shape();
-    let rmax: Vec<f64> = (0..nr).map(|i| a.row(i).amax()).collect();
-    let cmax: Vec<f64> = (0..nc).map(|j| a.column(j).amax()).collect();
-    let floor = ROUND_OFF * a.amax();
-    DMatrix::from_fn(nr, nc, |i, j| {
-        let v = a[(i, j)].abs();
-        v > floor && v > ZERO * (rmax[i] * cmax[j]).sqrt()
-    })
-}
-
 /// A permutation `p` of 0..n (new index k holds old index p[k]) that makes
 /// the square matrix `a` block diagonal with the fewest couplings between
-/// blocks: the connected components of its pattern, each in increasing
-/// index order, ordered by their smallest index. [`MatVec::new`] then finds
-/// the blocks of `a` permuted so.
+/// blocks ([`components`] of its pattern, one after the other).
+/// [`MatVec::new`] then finds the blocks of `a` permuted so.
 pub(crate) fn block_order(a: &DMatrix<f64>) -> Vec<usize> {
-    let n = a.nrows();
-    let pat = pattern(a);
-    let mut root: Vec<usize> = (0..n).collect();
-    fn find(root: &mut [usize], mut i: usize) -> usize {
-        while root[i] != i {
-            root[i] = root[root[i]];
-            i = root[i];
-        }
-        i
-    }
-    for i in 0..n {
-        for j in (0..n).filter(|&j| pat[(i, j)] || pat[(j, i)]) {
-            let (ri, rj) = (find(&mut root, i), find(&mut root, j));
-            // the smaller index is the root: a component is labelled by its first index
-            root[ri.max(rj)] = ri.min(rj);
-        }
-    }
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by_key(|&i| (find(&mut root, i), i));
-    order
+    components(&[a]).concat()
 }
 
 impl MatVec {
