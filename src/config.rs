@@ -49,6 +49,7 @@ impl Method {
             Method::Magnus => "magnus",
             Method::Cexp => "cexp",
             Method::Radau5 => "radau5",
+            Method::Exprk => "exprk",
         }
     }
 }
@@ -102,6 +103,10 @@ pub enum Method {
     /// linear, stiffened): exact oscillation, steps land on the
     /// communication/output points.
     Cexp,
+    /// Exponential Runge–Kutta of stiff order 4 (Hochbruck–Ostermann) in
+    /// the modes of (K, M): the stiff oscillators exact, the remainder
+    /// (hub terms, von Kármán forces) explicit; for the level full.
+    Exprk,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -620,7 +625,7 @@ impl Config {
                     ),
                 ));
             }
-            if matches!(self.solver.method, Method::Magnus | Method::Cexp) {
+            if matches!(self.solver.method, Method::Magnus | Method::Cexp | Method::Exprk) {
                 return Err(err(
                     "solver.method",
                     format!(

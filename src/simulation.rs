@@ -3,8 +3,8 @@
 
 use crate::config::{Config, Drive, Level, Method};
 use crate::integrators::{
-    CachedExp, Dop853, Dopri5, IntegrationError, Integrator, LinearAuto, Magnus4, Radau5, SavedIntegrator, Stats,
-    Tolerances,
+    CachedExp, Dop853, Dopri5, ExpRk, IntegrationError, Integrator, LinearAuto, Magnus4, Radau5, SavedIntegrator,
+    Stats, Tolerances,
 };
 use crate::model::{HubSolve, OutputGroups, Outputs, Plate, PlateSystem, Scratch, TorqueSystem};
 
@@ -30,6 +30,7 @@ pub fn make_integrator(method: Method, level: Level, dim: usize, tol: Tolerances
         Method::Magnus => Box::new(Magnus4::new(dim, tol)),
         Method::Radau5 => Box::new(Radau5::new(dim, tol)),
         Method::Cexp => Box::new(CachedExp::new(dim, tol)),
+        Method::Exprk => Box::new(ExpRk::new(dim, tol)),
         _ => Box::new(Dop853::new(dim, tol)),
     }
 }

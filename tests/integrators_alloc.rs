@@ -113,6 +113,7 @@ fn plate_step_loop_does_not_allocate() {
         r#"{"level":"nonlinear","modes":{"transverse":[2,2]},"solver":{"method":"dop853"}}"#,
         r#"{"level":"full","modes":{"transverse":[1,1],"inplane":[2,2]},"solver":{"method":"dop853"}}"#,
         r#"{"level":"full","modes":{"transverse":[1,1],"inplane":[2,2]},"solver":{"method":"radau5"}}"#,
+        r#"{"level":"full","modes":{"transverse":[1,1],"inplane":[2,2]},"solver":{"method":"exprk"}}"#,
         r#"{"boundary":"cfff","level":"nonlinear","modes":{"transverse":[2,1]},"solver":{"method":"radau5"}}"#,
     ];
     for json in cases {
@@ -207,4 +208,56 @@ fn torque_driven_step_loop_does_not_allocate() {
         let n = allocations() - before;
         assert_eq!(n, 0, "{json}: {n} allocations in 5 communication steps");
     }
+}
+
+/// Two oscillators in the second-order form M q̈ + K q = F, the stiff one
+/// driven by the slow one (for `ExpRk`).
+struct StiffPair {
+    m: nalgebra::DMatrix<f64>,
+    k: nalgebra::DMatrix<f64>,
+}
+impl OdeSystem for StiffPair {
+    fn dim(&self) -> usize {
+        4
+    }
+    fn rhs(&mut self, t: f64, y: &[f64], d: &mut [f64]) {
+        let mut f = [0.0; 2];
+        self.second_order_force(t, y, &mut f);
+        d[0] = y[2];
+        d[1] = y[3];
+        d[2] = f[0] - y[0];
+        d[3] = (f[1] - 2e6 * y[1]) / 2.0;
+    }
+    fn second_order(&self) -> Option<(&nalgebra::DMatrix<f64>, &nalgebra::DMatrix<f64>)> {
+        Some((&self.m, &self.k))
+    }
+    fn second_order_force(&mut self, t: f64, y: &[f64], f: &mut [f64]) {
+        f[0] = t.cos() - 0.5 * y[0].powi(3) - 0.1 * y[1];
+        f[1] = -5e5 * y[0] * y[0];
+    }
+}
+
+/// The exponential RK allocates its modes in the first call only.
+#[test]
+fn exprk_advance_does_not_allocate_after_the_first_call() {
+    use rotating_plate::integrators::ExpRk;
+    let mut sys = StiffPair {
+        m: nalgebra::DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 2.0]),
+        k: nalgebra::DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 2e6]),
+    };
+    let mut it = ExpRk::new(4, Tolerances { rtol: 1e-7, atol: 1e-12 });
+    it.reset(0.0, &[1.0, -0.25, 0.0, 0.0]);
+    it.advance(&mut sys, 0.01, 100_000).unwrap();
+    let before = allocations();
+    for k in 2..=100 {
+        it.advance(&mut sys, k as f64 * 0.01, 100_000).unwrap();
+    }
+    it.advance(&mut sys, 5.0, 1_000_000).unwrap();
+    let mut sum = 0.0;
+    let mut obs = |_t: f64, y: &[f64]| sum += y[0];
+    it.advance_observed(&mut sys, 8.0, 1_000_000, 0.0, 0.01, &mut obs).unwrap();
+    let r = it.advance(&mut sys, 1000.0, 5);
+    assert!(matches!(r, Err(IntegrationError::TooManySteps { .. })));
+    assert_eq!(allocations() - before, 0, "exprk allocated after its first call");
+    assert!(sum.is_finite() && it.stats().steps_accepted > 10);
 }

@@ -345,3 +345,46 @@ fn paper_scene_through_plate_simulate() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The exponential Runge–Kutta method in the modes of (K, M) (`exprk`) at
+/// the level full: the Jacobi integral as above, to 1e-6 at rtol 1e-10.
+#[test]
+fn exprk_keeps_the_jacobi_integral_at_the_full_level() {
+    let json = r#"{"level":"full","modes":{"transverse":[1,1],"inplane":[2,2]},"hub":{"theta":0.3},"solver":{"method":"exprk","rtol":1e-10,"atol":1e-14}}"#;
+    let d = jacobi_drift(json, 300.0, 0.8, 100.0);
+    assert!(d < 1e-6, "exprk at the full level: Jacobi drift {d:e}");
+}
+
+/// The paper plate at the level full (3×3 transverse, 10×10 in-plane per
+/// field, 209 dofs), q[1](0) = 0.1 h, the first 5 ms of the spin-up: exprk
+/// at rtol 1e-6 follows DOP853 at rtol 1e-12 to 1e-5 of the deflection,
+/// with a quarter or less of DOP853's steps at its default rtol 1e-8 (DOP853
+/// is held by the in-plane modes' stability bound, up to 3.6e5 rad/s;
+/// exprk propagates them exactly).
+#[test]
+fn exprk_steps_over_the_in_plane_modes() {
+    let (ws, tr) = (2.0 * std::f64::consts::PI, 25.0);
+    let (k, c) = (ws / tr, 2.0 * std::f64::consts::PI / tr);
+    let hub = move |t: f64| (k * (t - (c * t).sin() / c), k * (1.0 - (c * t).cos()));
+    let run = |method: &str, rtol: f64| {
+        let plate = Plate::new(&cfg(&format!(r#"{{"level":"full","solver":{{"method":"{method}","rtol":{rtol}}}}}"#)));
+        let nd = plate.nd;
+        assert_eq!(nd, 209);
+        let mut q0 = vec![0.0; nd];
+        q0[0] = 0.1 * 0.02;
+        let mut sim = Simulation::new(plate);
+        sim.reset(0.0, &q0, &vec![0.0; nd]);
+        let mut w = Vec::new();
+        sim.advance_observed(&hub, 0.005, u64::MAX / 4, 0.001, 0.001, &mut |_, q, _| w.push(q[0])).unwrap();
+        (w, sim.stats().steps_accepted)
+    };
+    let (w_ref, _) = run("dop853", 1e-12);
+    let (w_dp, s_dp) = run("dop853", 1e-8);
+    let (w_ex, s_ex) = run("exprk", 1e-6);
+    let scale = w_ref.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let dev = |w: &[f64]| w.iter().zip(&w_ref).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / scale;
+    assert_eq!(w_ex.len(), 5);
+    assert!(dev(&w_ex) < 1e-5, "exprk deviates {:e}", dev(&w_ex));
+    assert!(dev(&w_dp) < 1e-8, "DOP853 deviates {:e}", dev(&w_dp));
+    assert!(4 * s_ex < s_dp, "exprk {s_ex} steps, DOP853 {s_dp}");
+}

@@ -91,6 +91,13 @@ pub(crate) fn gemv(y: &mut DVector<f64>, a: &DMatrix<f64>, x: &DVector<f64>) {
     gemv_slices(y.as_mut_slice(), a.as_slice(), x.as_slice());
 }
 
+/// [`gemv`] on slices: y = a x (y of a's rows, x of its columns).
+pub(crate) fn gemv_slice(y: &mut [f64], a: &DMatrix<f64>, x: &[f64]) {
+    let (m, k) = a.shape();
+    assert!(x.len() == k && y.len() == m, "gemv: shapes");
+    gemv_slices(y, a.as_slice(), x);
+}
+
 /// Rows in blocks of 16, 8 and 4 held in registers over all the columns
 /// (independent sums, so the additions do not wait on each other), then
 /// the last rows; every entry summed over the columns in order.

@@ -14,6 +14,7 @@ mod dop853;
 mod dopri5;
 mod erk;
 pub mod expm;
+mod exprk;
 mod linear_auto;
 mod magnus;
 mod radau5;
@@ -27,6 +28,7 @@ pub use cexp::CachedExp;
 pub use dop853::{Dop853, Dp853};
 pub use dopri5::{Dopri5, Dp5};
 pub use erk::ExplicitRk;
+pub use exprk::ExpRk;
 pub use linear_auto::LinearAuto;
 pub use magnus::Magnus4;
 pub use radau5::Radau5;
@@ -72,6 +74,18 @@ pub trait OdeSystem {
     fn linear_term(&self, _k: usize, _m: &mut nalgebra::DMatrix<f64>) {}
     /// `c_k(t)`, k = 0..linear_terms(), into `c` (`c[0] = 1`).
     fn linear_coefficients(&mut self, _t: f64, _c: &mut [f64]) {}
+
+    /// For second-order systems y = [q; q̇] (n = dim/2 coordinates) of the
+    /// form `M q̈ + K q = F(t, q, q̇)` with M, K constant, symmetric, M
+    /// positive definite and K positive semi-definite: (M, K), n × n each,
+    /// for [`ExpRk`]. Default: not of this form.
+    fn second_order(&self) -> Option<(&nalgebra::DMatrix<f64>, &nalgebra::DMatrix<f64>)> {
+        None
+    }
+    /// For [`OdeSystem::second_order`] systems: the remainder
+    /// `F(t, q, q̇) = M q̈ + K q` at (t, y) into `f` (n entries). Default:
+    /// nothing written.
+    fn second_order_force(&mut self, _t: f64, _y: &[f64], _f: &mut [f64]) {}
 
     /// Jacobian `∂f/∂y` at `(t, y)` into `jac` (dim × dim, column-major),
     /// for implicit integrators ([`Radau5`]). `f0 = f(t, y)` is already

@@ -361,6 +361,8 @@ pub enum SavedIntegrator {
     Magnus4(SavedStepState),
     CachedExp(SavedCachedExp),
     LinearAuto(SavedLinearAuto),
+    /// [`super::ExpRk`]: the common part and the PI controller memory.
+    ExpRk(SavedErk),
 }
 
 impl SavedIntegrator {
@@ -373,6 +375,7 @@ impl SavedIntegrator {
             SavedIntegrator::Magnus4(_) => "Magnus4",
             SavedIntegrator::CachedExp(_) => "CachedExp",
             SavedIntegrator::LinearAuto(_) => "LinearAuto",
+            SavedIntegrator::ExpRk(_) => "ExpRk",
         }
     }
 
@@ -384,7 +387,7 @@ impl SavedIntegrator {
     /// The common part (of the active integrator for [`SavedLinearAuto`]).
     pub fn step(&self) -> &SavedStepState {
         match self {
-            SavedIntegrator::Dopri5(s) | SavedIntegrator::Dop853(s) => &s.step,
+            SavedIntegrator::Dopri5(s) | SavedIntegrator::Dop853(s) | SavedIntegrator::ExpRk(s) => &s.step,
             SavedIntegrator::Radau5(s) => &s.step,
             SavedIntegrator::Magnus4(s) => s,
             SavedIntegrator::CachedExp(s) => &s.step,
@@ -396,7 +399,7 @@ impl SavedIntegrator {
     /// them one at a time).
     pub fn floats_mut(&mut self) -> Vec<&mut f64> {
         match self {
-            SavedIntegrator::Dopri5(s) | SavedIntegrator::Dop853(s) => erk_floats(s),
+            SavedIntegrator::Dopri5(s) | SavedIntegrator::Dop853(s) | SavedIntegrator::ExpRk(s) => erk_floats(s),
             SavedIntegrator::Radau5(s) => step_floats(&mut s.step)
                 .chain([&mut s.faccon, &mut s.h_acc, &mut s.err_acc, &mut s.h_old, &mut s.h_lu])
                 .chain(s.cont.iter_mut().flatten())
@@ -432,7 +435,7 @@ impl SavedIntegrator {
     /// The common part, mutable (tests build refused states from it).
     pub fn step_mut(&mut self) -> &mut SavedStepState {
         match self {
-            SavedIntegrator::Dopri5(s) | SavedIntegrator::Dop853(s) => &mut s.step,
+            SavedIntegrator::Dopri5(s) | SavedIntegrator::Dop853(s) | SavedIntegrator::ExpRk(s) => &mut s.step,
             SavedIntegrator::Radau5(s) => &mut s.step,
             SavedIntegrator::Magnus4(s) => s,
             SavedIntegrator::CachedExp(s) => &mut s.step,

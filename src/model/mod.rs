@@ -644,7 +644,6 @@ impl Plate {
         if nd == 0 {
             return;
         }
-        let n3 = self.asm.n3;
         let w2 = omega * omega;
         // q and q̇ are their slices' first nd entries (callers may pass more)
         let (q, qd) = (&q[..nd], &qd[..nd]);
@@ -668,10 +667,49 @@ impl Plate {
             }
             return;
         }
+        self.generalized_force(q, qd, omega, omega_dot, s, true);
+        self.minv.gemv(&mut qdd[..nd], 1.0, s.force.as_slice(), 0.0);
+    }
+
+    /// The remainder F = M q̈ + K q of the second-order form
+    /// M q̈ + K q = F ([`Plate::second_order`]) at (q, q̇) for hub rates
+    /// (ω, ω̇), into the first nd entries of `out` (N, generalized): every
+    /// force but the stiffness K q, which is not computed (at the level full
+    /// through the pair operators: neither K_b q3 nor K_mm q_m). No heap
+    /// allocation.
+    pub fn remainder_force(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, s: &mut Scratch, out: &mut [f64]) {
+        let nd = self.nd;
+        if nd == 0 {
+            return;
+        }
+        if self.is_linear() {
+            // the linear blocks carry M⁻¹: M q̈ + K q from q̈
+            let mut qdd = std::mem::take(&mut s.qdd);
+            self.accel(q, qd, omega, omega_dot, s, &mut qdd);
+            let mut o = DVectorViewMut::from_slice(&mut out[..nd], nd);
+            o.gemv(1.0, &self.md, &DVectorView::from_slice(&qdd[..nd], nd), 0.0);
+            self.kd.gemv(&mut out[..nd], 1.0, &q[..nd], 1.0);
+            s.qdd = qdd;
+            return;
+        }
+        self.generalized_force(&q[..nd], &qd[..nd], omega, omega_dot, s, false);
+        out[..nd].copy_from_slice(s.force.as_slice());
+    }
+
+    /// The generalized force M q̈ of the levels that are not linear into
+    /// s.force (q, q̇ of length nd); without the stiffness −K q
+    /// ([`Plate::second_order`]'s K) unless `with_k`.
+    fn generalized_force(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, s: &mut Scratch, with_k: bool) {
+        let nd = self.nd;
+        let n3 = self.asm.n3;
+        let w2 = omega * omega;
+        let qv = DVectorView::from_slice(q, nd);
         // force = −K q − ω² (C q + f_c) − ω̇ (f_e + E q) − 2ω G q̇ − C_d q̇
         let f = &mut s.force;
-        if self.level == Level::Full {
-            // membrane stiffness comes from the point evaluation below
+        if !with_k {
+            f.fill(0.0);
+        } else if self.level == Level::Full {
+            // membrane stiffness comes from the membrane force below
             f.fill(0.0);
             f.rows_mut(0, n3).gemv(-1.0, &self.asm.kb, &qv.rows(0, n3), 0.0);
         } else {
@@ -710,7 +748,7 @@ impl Plate {
             }
             Level::Full if self.fpairs.is_some() => {
                 let nm = nd - n3;
-                self.full_pairs_membrane_force(self.fpairs.as_ref().unwrap(), &q[..n3], &q[n3..], s);
+                self.full_pairs_membrane_force(self.fpairs.as_ref().unwrap(), &q[..n3], &q[n3..], s, with_k);
                 s.force.rows_mut(n3, nm).axpy(-1.0, &s.fm, 1.0);
                 s.force.rows_mut(0, n3).axpy(-1.0, &s.f3, 1.0);
             }
@@ -723,12 +761,22 @@ impl Plate {
                 self.weighted_resultants(s);
                 // in-plane rows: −∫BᵀN (all of ∂U_m/∂q_m, linear part included)
                 self.membrane_force(&s.tx, &s.ty, &s.txy, &mut s.fm);
+                if !with_k {
+                    // K_mm q_m is part of the point evaluation: taken back out
+                    s.fm.gemv(-1.0, self.asm.kmm.as_ref().unwrap(), &s.qm, 1.0);
+                }
                 s.force.rows_mut(n3, nm).axpy(-1.0, &s.fm, 1.0);
                 self.transverse_membrane_force(s);
                 s.force.rows_mut(0, n3).axpy(-1.0, &s.f3, 1.0);
             }
         }
-        self.minv.gemv(&mut qdd[..nd], 1.0, s.force.as_slice(), 0.0);
+    }
+
+    /// (M, K) of the dynamic coordinates, for the second-order form
+    /// M q̈ + K q = F (K: bending, and at the level full the membrane's
+    /// K_mm; every other term, the condensed membrane included, is in F).
+    pub fn second_order(&self) -> (&DMatrix<f64>, &DMatrix<f64>) {
+        (&self.md, &self.kd)
     }
 }
 

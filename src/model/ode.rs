@@ -46,6 +46,16 @@ impl OdeSystem for PlateSystem<'_> {
         let (omega, omega_dot) = (self.hub)(t);
         c.copy_from_slice(&[1.0, omega, omega * omega, omega_dot]);
     }
+    fn second_order(&self) -> Option<(&DMatrix<f64>, &DMatrix<f64>)> {
+        (self.plate.nd > 0).then(|| self.plate.second_order())
+    }
+    fn second_order_force(&mut self, t: f64, y: &[f64], f: &mut [f64]) {
+        let nd = self.plate.nd;
+        let (omega, omega_dot) = (self.hub)(t);
+        let (q, qd) = y.split_at(nd);
+        self.plate.remainder_force(q, qd, omega, omega_dot, self.scratch, f);
+        self.evaluations += 1;
+    }
     fn jacobian(&mut self, t: f64, y: &[f64], f0: &[f64], jac: &mut DMatrix<f64>, work: &mut [f64]) -> u64 {
         let (omega, omega_dot) = (self.hub)(t);
         if self.plate.linear_jacobian(omega, omega_dot, jac) {

@@ -392,7 +392,7 @@ impl Plate {
             Level::Full if self.fpairs.is_some() => {
                 // U_m = ½ q_mᵀ K_mm q_m + q_mᵀ r c + ½ cᵀ G c (`FullPairs`)
                 let fp = self.fpairs.as_ref().unwrap();
-                self.full_pairs_membrane_force(fp, &q[..n3], &q[n3..], s);
+                self.full_pairs_membrane_force(fp, &q[..n3], &q[n3..], s, true);
                 // s.fm = K_mm q_m + r c, s.pt = rᵀ q_m + G c, s.pc = c: each
                 // half carries half of the cross term q_mᵀ r c
                 0.5 * s.qm.dot(&s.fm) + 0.5 * s.pc.dot(&s.pt)

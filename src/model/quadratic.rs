@@ -265,13 +265,24 @@ impl Plate {
 
     /// The membrane's forces of the `full` level through [`FullPairs`]:
     /// the in-plane rows −(K_mm q_m + r c) into s.fm (negated: s.fm holds
-    /// K_mm q_m + r c) and the transverse ones into s.f3 (same values as the
+    /// K_mm q_m + r c, or r c alone without `with_kmm`) and the transverse ones into s.f3 (same values as the
     /// point evaluation).
-    pub(super) fn full_pairs_membrane_force(&self, fp: &FullPairs, q3: &[f64], qm: &[f64], s: &mut Scratch) {
+    pub(super) fn full_pairs_membrane_force(
+        &self,
+        fp: &FullPairs,
+        q3: &[f64],
+        qm: &[f64],
+        s: &mut Scratch,
+        with_kmm: bool,
+    ) {
         pair_products(&fp.pairs, q3, s);
         s.qm.copy_from_slice(qm);
-        fp.kmm.gemv(s.fm.as_mut_slice(), 1.0, s.qm.as_slice(), 0.0);
-        fp.r.gemv(s.fm.as_mut_slice(), 1.0, s.pc.as_slice(), 1.0);
+        if with_kmm {
+            fp.kmm.gemv(s.fm.as_mut_slice(), 1.0, s.qm.as_slice(), 0.0);
+            fp.r.gemv(s.fm.as_mut_slice(), 1.0, s.pc.as_slice(), 1.0);
+        } else {
+            fp.r.gemv(s.fm.as_mut_slice(), 1.0, s.pc.as_slice(), 0.0);
+        }
         fp.r.gemv_tr(s.pt.as_mut_slice(), 1.0, s.qm.as_slice(), 0.0);
         fp.g.gemv(s.pt.as_mut_slice(), 1.0, s.pc.as_slice(), 1.0);
         s.f3.fill(0.0);

@@ -1,0 +1,982 @@
+//! Exponential Runge–Kutta integrator for second-order systems
+//! `M q̈ + K q = F(t, q, q̇)`, y = [q; q̇], with M and K constant, symmetric
+//! and positive definite ([`OdeSystem::second_order`]): the plate at the
+//! level full, whose in-plane modes (2e5–1e6 rad/s) bound every explicit
+//! method's step while everything they do is driven by the slow
+//! transverse motion.
+//!
+//! **Split.** In the modes of (K, M) (computed once: ΦᵀMΦ = I,
+//! ΦᵀKΦ = diag(ω²), q = Φη) the system is a set of undamped oscillators
+//! driven by the remainder, `η̈_i + ω_i² η_i = g_i`, `g = Φᵀ F`,
+//! F = M q̈ + K q ([`OdeSystem::second_order_force`], computed without the
+//! stiffness): the hub's centrifugal, Euler and Coriolis terms, the von
+//! Kármán forces, damping. The oscillators are propagated exactly, so the step is
+//! not bounded by the stiff periods; only g is approximated.
+//!
+//! **φ-functions of an oscillator.** For z = (η_i, η̇_i) the linear part is
+//! `Z = h [[0, 1], [−ω², 0]]` with Z² = −θ² I, θ = ωh, so every function
+//! of it is `f(Z) = α I + β Z` with `α = Re f(iθ)`, `β = Im f(iθ)/θ`
+//! (`β = f′(0)` at θ = 0). The φ_k(iθ) come from their series for θ < 1,
+//! else from φ_0 = e^{iθ} and φ_{k+1} = (φ_k − 1/k!)/z. A step length's
+//! coefficients cost O(n); they are computed whenever h changes.
+//!
+//! **Method.** The five-stage exponential Runge–Kutta method of stiff
+//! order four of Hochbruck & Ostermann (SIAM J. Numer. Anal. 43, 2005,
+//! eq. 5.8), nodes c = (0, ½, ½, 1, ½), φ_{k,j} = φ_k(c_j Z), G_i the
+//! remainder at stage i (in the velocity rows only):
+//!
+//! ```text
+//! U2 = e^{Z/2} z + h ½φ_{1,2} G1
+//! U3 = e^{Z/2} z + h [(½φ_{1,3} − φ_{2,3}) G1 + φ_{2,3} G2]
+//! U4 = e^Z z + h [(φ_1 − 2φ_2) G1 + φ_2 (G2 + G3)]
+//! U5 = e^{Z/2} z + h [a51 G1 + a52 (G2 + G3) + a54 G4]
+//!     a52 = ½φ_{2,5} − φ_3 + ¼φ_2 − ½φ_{3,5},  a54 = ¼φ_{2,5} − a52,  a51 = ½φ_{1,5} − 2a52 − a54
+//! z1 = e^Z z + h [(φ_1 − 3φ_2 + 4φ_3) G1 + (−φ_2 + 4φ_3) G4 + (4φ_2 − 8φ_3) G5]
+//! ```
+//!
+//! **Error estimate.** Two parts, as weighted RMS norms of their physical
+//! components (Φ applied), added: (i) the stage errors,
+//! `h (2φ_2 − 4φ_3)(2G5 − G2 − G3)`, the difference to the embedded
+//! stiff-order-3 solution with weights (φ_1 − 3φ_2 + 4φ_3, 2φ_2 − 4φ_3,
+//! 2φ_2 − 4φ_3, −φ_2 + 4φ_3, 0); (ii) the quadrature error of the
+//! remainder's time variation, to which (i) is blind: the method
+//! integrates quadratics in time exactly and misses the cubic part d σ³ of
+//! G(t + σh) by `h (6φ_4 + ½φ_2 − 3φ_3) d`, d = 6G1 + 2hG′ − 8G5 + 2G6,
+//! with G6 the remainder at the new solution (the next step's G1). hG′ is
+//! that of the cubic through the previous step's G1, G1, G5 and G6; on the
+//! first step of a call (no history: the inputs may have changed) a
+//! forward difference of the remainder along the flow (one evaluation).
+//! Part (ii) vanishes for slow modes (θ → 0) and decays like 1/θ² for
+//! stiff ones; it is largest for modes with θ ≈ 1, which is what bounds
+//! the step on the plate (the lowest in-plane modes). PI step control with
+//! the estimate taken as O(h⁴).
+//!
+//! **Dense output.** The exact flow of the oscillators under the cubic
+//! in time through G1, hG′, G5 (σ = ½) and G6 (σ = 1):
+//! `z(θh) = e^{θZ} z + θh Σ_k a_k k! θ^k φ_{k+1}(θZ)`.
+//!
+//! **Cost.** A step: five evaluations of F (stages 2–5, G6; six on a
+//! call's first step), three products with Φ or Φᵀ per evaluation and four
+//! for the estimate. Φ is block diagonal ([`Modal`]), so a product costs
+//! Σ n_b², not n² (the paper plate at the level full: 9 + 4 · 50²). The first call after
+//! construction or `reset` computes the modes (a Cholesky factor and a
+//! symmetric eigen-decomposition, O(n³)); nothing is allocated after it.
+//!
+//! Co-simulation behaviour as [`super::ExplicitRk`]: the last step of a
+//! call lands on t_end and the unshortened proposal is kept; on error the
+//! state is rolled back to the start of the call.
+
+// `!(x > 0.0)` is used on purpose: it is also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+use super::dense;
+use super::rk_common::{on_grid, report_step, step_too_small, wrms_norm, Controller, Observer, ERR_OLD_MIN};
+use super::state::{SavedErk, SavedIntegrator, StepState};
+use super::{IntegrationError, Integrator, Observations, OdeSystem, Tolerances};
+use crate::sparsity::components;
+use nalgebra::{Complex, DMatrix};
+
+/// h / (difference-quotient step) of the derivative hG′(t) (a power of two).
+const DQ_RATIO: f64 = 1024.0;
+
+/// The functions of Z a step needs, as linear combinations of φ_k(cZ):
+/// `(coefficient, k, c)` terms. Index constants below name them.
+const FUNCTIONS: [&[(f64, usize, f64)]; 15] = [
+    &[(1.0, 0, 1.0)],                                                                 // E1 = e^Z
+    &[(1.0, 0, 0.5)],                                                                 // E2 = e^{Z/2}
+    &[(0.5, 1, 0.5)],                                                                 // S2
+    &[(0.5, 1, 0.5), (-1.0, 2, 0.5)],                                                 // S3A
+    &[(1.0, 2, 0.5)],                                                                 // S3B
+    &[(1.0, 1, 1.0), (-2.0, 2, 1.0)],                                                 // S4A
+    &[(1.0, 2, 1.0)],                                                                 // S4B
+    &[(0.5, 1, 0.5), (-0.75, 2, 0.5), (1.0, 3, 1.0), (-0.25, 2, 1.0), (0.5, 3, 0.5)], // A51
+    &[(0.5, 2, 0.5), (-1.0, 3, 1.0), (0.25, 2, 1.0), (-0.5, 3, 0.5)],                 // A52
+    &[(-0.25, 2, 0.5), (1.0, 3, 1.0), (-0.25, 2, 1.0), (0.5, 3, 0.5)],                // A54
+    &[(1.0, 1, 1.0), (-3.0, 2, 1.0), (4.0, 3, 1.0)],                                  // B1
+    &[(-1.0, 2, 1.0), (4.0, 3, 1.0)],                                                 // B4
+    &[(4.0, 2, 1.0), (-8.0, 3, 1.0)],                                                 // B5
+    &[(2.0, 2, 1.0), (-4.0, 3, 1.0)],                                                 // WJ
+    &[(6.0, 4, 1.0), (0.5, 2, 1.0), (-3.0, 3, 1.0)],                                  // WQ
+];
+const E1: usize = 0;
+const E2: usize = 1;
+const S2: usize = 2;
+const S3A: usize = 3;
+const S3B: usize = 4;
+const S4A: usize = 5;
+const S4B: usize = 6;
+const A51: usize = 7;
+const A52: usize = 8;
+const A54: usize = 9;
+const B1: usize = 10;
+const B4: usize = 11;
+const B5: usize = 12;
+const WJ: usize = 13;
+const WQ: usize = 14;
+const NF: usize = FUNCTIONS.len();
+
+fn factorial(k: usize) -> f64 {
+    (1..=k).map(|i| i as f64).product()
+}
+
+/// φ_0..φ_4 at z = iθ (θ ≥ 0).
+fn phis(theta: f64) -> [Complex<f64>; 5] {
+    let z = Complex::new(0.0, theta);
+    let mut p = [Complex::new(0.0, 0.0); 5];
+    if theta < 1.0 {
+        for (k, pk) in p.iter_mut().enumerate() {
+            // Σ_j z^j / (j + k)!, 24 terms: the tail is below 1e-24
+            let mut term = Complex::new(1.0 / factorial(k), 0.0);
+            let mut s = term;
+            for j in 1..24 {
+                term = term * z / (j + k) as f64;
+                s += term;
+            }
+            *pk = s;
+        }
+    } else {
+        p[0] = Complex::new(theta.cos(), theta.sin());
+        for k in 0..4 {
+            p[k + 1] = (p[k] - 1.0 / factorial(k)) / z;
+        }
+    }
+    p
+}
+
+/// (α, β) of every function in [`FUNCTIONS`] for one oscillator of
+/// θ = ωh: f(Z) = α I + β Z.
+fn coefficients(theta: f64, out: &mut [[f64; 2]; NF]) {
+    let (p1, ph) = (phis(theta), phis(0.5 * theta));
+    for (f, o) in FUNCTIONS.iter().zip(out.iter_mut()) {
+        let mut v = Complex::new(0.0, 0.0);
+        let mut d0 = 0.0;
+        for &(a, k, c) in f.iter() {
+            v += if c == 1.0 { p1[k] } else { ph[k] } * a;
+            // d/dZ φ_k(cZ) at 0 = c / (k + 1)!
+            d0 += a * c / factorial(k + 1);
+        }
+        *o = [v.re, if theta > 0.0 { v.im / theta } else { d0 }];
+    }
+}
+
+/// The modes of (K, M) block by block: M and K are block diagonal in the
+/// [`components`] of their patterns (on the plate: each transverse mode
+/// alone, the in-plane functions in their parity classes), and each block
+/// has its own modes, so Φ is block diagonal too and its products cost
+/// Σ n_b² instead of n².
+struct Modal {
+    /// ω (rad/s), modal order: the blocks one after the other, each
+    /// ascending.
+    omega: Vec<f64>,
+    blocks: Vec<Block>,
+}
+
+struct Block {
+    /// The block's coordinates (physical indices) and its first modal index.
+    idx: Vec<usize>,
+    off: usize,
+    /// Φ_b with Φ_bᵀ M_b Φ_b = I, Φ_bᵀ K_b Φ_b = diag(ω²), and Φ_bᵀ.
+    phi: DMatrix<f64>,
+    phit: DMatrix<f64>,
+}
+
+impl Modal {
+    /// None if M is not positive definite, K not positive semi-definite,
+    /// or a value is not finite.
+    /// With the largest block's length (the products' scratch).
+    fn new(m: &DMatrix<f64>, k: &DMatrix<f64>) -> Option<(Modal, usize)> {
+        let ms = (m + m.transpose()) * 0.5;
+        let ks = (k + k.transpose()) * 0.5;
+        let (mut omega, mut blocks) = (Vec::new(), Vec::new());
+        for idx in components(&[&ms, &ks]) {
+            let mb = ms.select_rows(&idx).select_columns(&idx);
+            let kb = ks.select_rows(&idx).select_columns(&idx);
+            let l = mb.cholesky()?.l();
+            // A = L⁻¹ K L⁻ᵀ
+            let lk = l.solve_lower_triangular(&kb)?;
+            let a = l.solve_lower_triangular(&lk.transpose())?;
+            let a = (&a + a.transpose()) * 0.5;
+            let eig = a.symmetric_eigen();
+            let mut order: Vec<usize> = (0..idx.len()).collect();
+            order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+            let off = omega.len();
+            let lam_scale = eig.eigenvalues.amax();
+            for &i in &order {
+                let lam = eig.eigenvalues[i];
+                // K ≥ 0 up to round-off of the block's largest eigenvalue
+                if !(lam >= -1e-12 * lam_scale) {
+                    return None;
+                }
+                omega.push(lam.max(0.0).sqrt());
+            }
+            let v = eig.eigenvectors.select_columns(&order);
+            let phi = l.transpose().solve_upper_triangular(&v)?;
+            let phit = phi.transpose();
+            blocks.push(Block { idx, off, phi, phit });
+        }
+        let finite = omega.iter().all(|w| w.is_finite()) && blocks.iter().all(|b| b.phi.iter().all(|v| v.is_finite()));
+        let len = blocks.iter().map(|b| b.idx.len()).max().unwrap_or(0);
+        finite.then_some((Modal { omega, blocks }, len))
+    }
+
+    /// q = Φ η (`tmp` of the largest block's length).
+    fn to_physical(&self, q: &mut [f64], eta: &[f64], tmp: &mut [f64]) {
+        for b in &self.blocks {
+            let nb = b.idx.len();
+            let t = &mut tmp[..nb];
+            dense::gemv_slice(t, &b.phi, &eta[b.off..b.off + nb]);
+            for (&i, &v) in b.idx.iter().zip(t.iter()) {
+                q[i] = v;
+            }
+        }
+    }
+
+    /// η = Φᵀ f (`tmp` as above).
+    fn to_modal(&self, eta: &mut [f64], f: &[f64], tmp: &mut [f64]) {
+        for b in &self.blocks {
+            let nb = b.idx.len();
+            let t = &mut tmp[..nb];
+            for (v, &i) in t.iter_mut().zip(&b.idx) {
+                *v = f[i];
+            }
+            dense::gemv_slice(&mut eta[b.off..b.off + nb], &b.phit, t);
+        }
+    }
+}
+
+/// The last accepted step, for dense output (modal vectors).
+struct DenseStep {
+    valid: bool,
+    t0: f64,
+    h: f64,
+}
+
+pub struct ExpRk {
+    state: StepState,
+    ctrl: Controller,
+    err_old: f64,
+    /// Modal dimension n (= dim / 2) and the modes; loaded at the first call.
+    n: usize,
+    loaded: bool,
+    modal: Modal,
+    omega2: Vec<f64>,
+    /// Scratch of the products with Φ.
+    tmp: Vec<f64>,
+    /// Step length of `coef` (0: none).
+    coef_h: f64,
+    coef: Vec<[[f64; 2]; NF]>,
+    /// Modal state (η, η̇) at t, the stage input, the new solution.
+    x: Vec<f64>,
+    v: Vec<f64>,
+    ux: Vec<f64>,
+    uv: Vec<f64>,
+    x1: Vec<f64>,
+    v1: Vec<f64>,
+    /// e^Z z and e^{Z/2} z.
+    ex: Vec<f64>,
+    ev: Vec<f64>,
+    hx: Vec<f64>,
+    hv: Vec<f64>,
+    /// Remainders G1..G6, hG′, G2 + G3 (modal, n each).
+    g: [Vec<f64>; 8],
+    /// Physical work: y (2n), F (n), the new y, the error vector.
+    y: Vec<f64>,
+    f: Vec<f64>,
+    ynew: Vec<f64>,
+    err: Vec<f64>,
+    dense: DenseStep,
+    /// The previous accepted step of this call: its length (0: none) and
+    /// its G1 (the remainder at its start).
+    prev_h: f64,
+    prev_g: Vec<f64>,
+    /// Dense output: the remainder's cubic in time a_0..a_3 (modal).
+    cubic: [Vec<f64>; 4],
+}
+
+const G2: usize = 1;
+const G3: usize = 2;
+const G4: usize = 3;
+const G5: usize = 4;
+const G6: usize = 5;
+const GD: usize = 6;
+const G23: usize = 7;
+
+impl ExpRk {
+    /// Integrator for a system of dimension `dim` (even: y = [q; q̇]); state
+    /// starts at t = 0, y = 0 (call [`Integrator::reset`]).
+    pub fn new(dim: usize, tol: Tolerances) -> Self {
+        let n = dim / 2;
+        let z = || vec![0.0; n];
+        ExpRk {
+            state: StepState::new(dim, tol),
+            ctrl: Controller { fac_max: 2.0, ..Controller::new(4.0, 0.04) },
+            err_old: ERR_OLD_MIN,
+            n,
+            loaded: false,
+            modal: Modal { omega: Vec::new(), blocks: Vec::new() },
+            tmp: Vec::new(),
+            omega2: Vec::new(),
+            coef_h: 0.0,
+            coef: vec![[[0.0; 2]; NF]; n],
+            x: z(),
+            v: z(),
+            ux: z(),
+            uv: z(),
+            x1: z(),
+            v1: z(),
+            ex: z(),
+            ev: z(),
+            hx: z(),
+            hv: z(),
+            g: [z(), z(), z(), z(), z(), z(), z(), z()],
+            y: vec![0.0; dim],
+            f: z(),
+            ynew: vec![0.0; dim],
+            err: vec![0.0; dim],
+            dense: DenseStep { valid: false, t0: 0.0, h: 0.0 },
+            prev_h: 0.0,
+            prev_g: z(),
+            cubic: [z(), z(), z(), z()],
+        }
+    }
+
+    /// The modal frequencies in use (rad/s; empty before the first call).
+    pub fn frequencies(&self) -> &[f64] {
+        &self.modal.omega
+    }
+
+    fn load(&mut self, sys: &mut dyn OdeSystem) -> Result<(), IntegrationError> {
+        if self.loaded {
+            return Ok(());
+        }
+        let n = self.n;
+        let bad = |m: &str| Err(IntegrationError::BadArgument(format!("exprk: {m}")));
+        if 2 * n != self.state.dim() {
+            return bad("the system's dimension is odd (it needs y = [q; q̇])");
+        }
+        let Some((m, k)) = sys.second_order() else {
+            return bad("the system is not of the form M q̈ + K q = F(t, q, q̇)");
+        };
+        if m.shape() != (n, n) || k.shape() != (n, n) {
+            return bad("M and K must be n × n with dim = 2n");
+        }
+        let Some((modal, len)) = Modal::new(m, k) else {
+            return bad("M must be symmetric positive definite and K positive semi-definite, with finite values");
+        };
+        self.omega2 = modal.omega.iter().map(|w| w * w).collect();
+        self.modal = modal;
+        self.tmp = vec![0.0; len];
+        self.loaded = true;
+        self.coef_h = 0.0;
+        Ok(())
+    }
+
+    fn set_coefficients(&mut self, h: f64) -> Result<(), IntegrationError> {
+        if h == self.coef_h {
+            return Ok(());
+        }
+        for (w, c) in self.modal.omega.iter().zip(self.coef.iter_mut()) {
+            coefficients(w * h, c);
+        }
+        if !self.coef.iter().flatten().flatten().all(|v| v.is_finite()) {
+            self.coef_h = 0.0;
+            return Err(IntegrationError::NonFiniteStep { t: self.state.t, h });
+        }
+        self.coef_h = h;
+        Ok(())
+    }
+
+    /// The modal remainder g = Φᵀ F at (t, η, η̇) into `out`; the physical
+    /// y = [Φη; Φη̇] is left in `y`.
+    #[allow(clippy::too_many_arguments)]
+    fn remainder(
+        sys: &mut dyn OdeSystem,
+        stats: &mut super::Stats,
+        modal: &Modal,
+        tmp: &mut [f64],
+        y: &mut [f64],
+        f: &mut [f64],
+        t: f64,
+        x: &[f64],
+        v: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), IntegrationError> {
+        let n = x.len();
+        let (q, qd) = y.split_at_mut(n);
+        modal.to_physical(q, x, tmp);
+        modal.to_physical(qd, v, tmp);
+        sys.second_order_force(t, y, f);
+        stats.rhs_evaluations += 1;
+        if !f.iter().all(|v| v.is_finite()) {
+            return Err(IntegrationError::NonFinite { t });
+        }
+        modal.to_modal(out, f, tmp);
+        Ok(())
+    }
+
+    /// One trial step of length h from (t, z) with G1 in place: z1, G6 and
+    /// the physical ynew; returns the error norm.
+    fn trial_step(&mut self, sys: &mut dyn OdeSystem, h: f64, t1: f64) -> Result<f64, IntegrationError> {
+        self.set_coefficients(h)?;
+        let n = self.n;
+        let t = self.state.t;
+        let tm = t + 0.5 * h;
+        let h2 = h * h;
+        let (c, w2) = (&self.coef, &self.omega2);
+        // f(Z) z = α z + β h (v, −ω² x)
+        let apply = |j: usize, x: &[f64], v: &[f64], ox: &mut [f64], ov: &mut [f64]| {
+            for i in 0..n {
+                let [a, b] = c[i][j];
+                ox[i] = a * x[i] + b * h * v[i];
+                ov[i] = a * v[i] - b * h * w2[i] * x[i];
+            }
+        };
+        apply(E1, &self.x, &self.v, &mut self.ex, &mut self.ev);
+        apply(E2, &self.x, &self.v, &mut self.hx, &mut self.hv);
+        // base + h Σ f_j(Z) [0; G]: x += h² β G, v += h α G
+        let force = |base: (&[f64], &[f64]), terms: &[(usize, &[f64])], ox: &mut [f64], ov: &mut [f64]| {
+            for i in 0..n {
+                let (mut xi, mut vi) = (base.0[i], base.1[i]);
+                for &(j, gj) in terms {
+                    let [a, b] = c[i][j];
+                    xi += h2 * b * gj[i];
+                    vi += h * a * gj[i];
+                }
+                ox[i] = xi;
+                ov[i] = vi;
+            }
+        };
+        macro_rules! rem {
+            ($t:expr, $x:expr, $v:expr, $k:expr) => {
+                Self::remainder(
+                    sys,
+                    &mut self.state.stats,
+                    &self.modal,
+                    &mut self.tmp,
+                    &mut self.y,
+                    &mut self.f,
+                    $t,
+                    $x,
+                    $v,
+                    &mut self.g[$k],
+                )?
+            };
+        }
+        // hG′(t) by a forward difference of the remainder along the flow,
+        // on the first step of a call (no history in it)
+        if self.prev_h == 0.0 {
+            let delta = h / DQ_RATIO;
+            for i in 0..n {
+                self.ux[i] = self.x[i] + delta * self.v[i];
+                self.uv[i] = self.v[i] + delta * (self.g[0][i] - self.omega2[i] * self.x[i]);
+            }
+            rem!(t + delta, &self.ux, &self.uv, GD);
+            let (g1, rest) = self.g.split_at_mut(1);
+            for (d, &a) in rest[GD - 1].iter_mut().zip(&g1[0]) {
+                *d = (*d - a) * DQ_RATIO;
+            }
+        }
+        // U2
+        force((&self.hx, &self.hv), &[(S2, &self.g[0])], &mut self.ux, &mut self.uv);
+        rem!(tm, &self.ux, &self.uv, G2);
+        // U3
+        force((&self.hx, &self.hv), &[(S3A, &self.g[0]), (S3B, &self.g[G2])], &mut self.ux, &mut self.uv);
+        rem!(tm, &self.ux, &self.uv, G3);
+        {
+            let [_, a, b, .., s] = &mut self.g;
+            for ((s, &a), &b) in s.iter_mut().zip(a.iter()).zip(b.iter()) {
+                *s = a + b;
+            }
+        }
+        // U4
+        force((&self.ex, &self.ev), &[(S4A, &self.g[0]), (S4B, &self.g[G23])], &mut self.ux, &mut self.uv);
+        rem!(t1, &self.ux, &self.uv, G4);
+        // U5
+        force(
+            (&self.hx, &self.hv),
+            &[(A51, &self.g[0]), (A52, &self.g[G23]), (A54, &self.g[G4])],
+            &mut self.ux,
+            &mut self.uv,
+        );
+        rem!(tm, &self.ux, &self.uv, G5);
+        // z1 and G6 (the physical y1 stays in self.y)
+        force(
+            (&self.ex, &self.ev),
+            &[(B1, &self.g[0]), (B4, &self.g[G4]), (B5, &self.g[G5])],
+            &mut self.x1,
+            &mut self.v1,
+        );
+        rem!(t1, &self.x1, &self.v1, G6);
+        self.ynew.copy_from_slice(&self.y);
+        if self.prev_h > 0.0 {
+            // hG′(t) of the cubic in σ through the previous step's G1 (at
+            // σ = −r), G1, G5 and G6: no evaluation, and no derivative of
+            // the remainder's fast parts (the in-plane ringing), which a
+            // difference quotient amplifies by ω h
+            let r = self.prev_h / h;
+            let g = &mut self.g;
+            for i in 0..n {
+                let (g0, g1, g5, g6) = (self.prev_g[i], g[0][i], g[G5][i], g[G6][i]);
+                let f012 = 2.0 * (g6 - 2.0 * g5 + g1);
+                let f01 = 2.0 * (g5 - g1);
+                let fm0 = (g1 - g0) / r;
+                let fm01 = (f01 - fm0) / (0.5 + r);
+                let a3 = (f012 - fm01) / (1.0 + r);
+                let p = g6 - g1 - a3;
+                let q = g5 - g1 - 0.125 * a3;
+                g[GD][i] = 4.0 * q - p;
+            }
+        }
+        // (i) h(2φ_2 − 4φ_3)(2G5 − G2 − G3), (ii) h(6φ_4 + ½φ_2 − 3φ_3) d
+        let mut norm = 0.0;
+        for part in [WJ, WQ] {
+            let g = &self.g;
+            for i in 0..n {
+                let s = if part == WJ {
+                    2.0 * g[G5][i] - g[G23][i]
+                } else {
+                    6.0 * g[0][i] + 2.0 * g[GD][i] - 8.0 * g[G5][i] + 2.0 * g[G6][i]
+                };
+                let [a, b] = c[i][part];
+                self.ux[i] = h2 * b * s;
+                self.uv[i] = h * a * s;
+            }
+            let (eq, eqd) = self.err.split_at_mut(n);
+            self.modal.to_physical(eq, &self.ux, &mut self.tmp);
+            self.modal.to_physical(eqd, &self.uv, &mut self.tmp);
+            norm += wrms_norm(&self.state.tol, &self.err, &self.state.y, &self.ynew);
+        }
+        Ok(norm)
+    }
+
+    /// The modal state from y and the remainder there into G1.
+    fn start(&mut self, sys: &mut dyn OdeSystem) -> Result<(), IntegrationError> {
+        let n = self.n;
+        // η = Φ⁻¹ q = ΦᵀM q (ΦᵀMΦ = I), η̇ likewise
+        let Some((m, _)) = sys.second_order() else {
+            return Err(IntegrationError::BadArgument("exprk: the system lost its second-order form".into()));
+        };
+        let (q, qd) = self.state.y.split_at(n);
+        dense::gemv_slice(&mut self.f, m, q);
+        self.modal.to_modal(&mut self.x, &self.f, &mut self.tmp);
+        dense::gemv_slice(&mut self.f, m, qd);
+        self.modal.to_modal(&mut self.v, &self.f, &mut self.tmp);
+        let t = self.state.t;
+        Self::remainder(
+            sys,
+            &mut self.state.stats,
+            &self.modal,
+            &mut self.tmp,
+            &mut self.y,
+            &mut self.f,
+            t,
+            &self.x,
+            &self.v,
+            &mut self.g[0],
+        )?;
+        Ok(())
+    }
+
+    /// Dense-output coefficients of the accepted step (before the move).
+    fn build_dense(&mut self, t0: f64, h: f64) {
+        let g = &self.g;
+        let [a0, a1, a2, a3] = &mut self.cubic;
+        for i in 0..self.n {
+            let (g1, gd, g5, g6) = (g[0][i], g[GD][i], g[G5][i], g[G6][i]);
+            let big_a = g6 - g1 - gd;
+            let big_b = g5 - g1 - 0.5 * gd;
+            a0[i] = g1;
+            a1[i] = gd;
+            a2[i] = 8.0 * big_b - big_a;
+            a3[i] = 2.0 * big_a - 8.0 * big_b;
+        }
+        self.dense = DenseStep { valid: true, t0, h };
+    }
+
+    /// y(t) into `out` from the last accepted step's flow, started at its
+    /// modal state (x0, v0); wx, wv are scratch.
+    #[allow(clippy::too_many_arguments)]
+    fn dense_eval(
+        &self,
+        x0: &[f64],
+        v0: &[f64],
+        t: f64,
+        out: &mut [f64],
+        wx: &mut [f64],
+        wv: &mut [f64],
+        tmp: &mut [f64],
+    ) {
+        let th = (t - self.dense.t0) / self.dense.h;
+        let tau = th * self.dense.h;
+        for i in 0..self.n {
+            let w = self.modal.omega[i];
+            let p = phis(w * tau);
+            // f(τL) = α + β τL for φ_k: α = Re, β = Im/(ωτ)
+            let ab = |k: usize| {
+                let v = p[k];
+                let b = if w * tau > 0.0 { v.im / (w * tau) } else { 1.0 / factorial(k + 1) };
+                (v.re, b)
+            };
+            let (a, b) = ab(0);
+            let mut xi = a * x0[i] + b * tau * v0[i];
+            let mut vi = a * v0[i] - b * tau * self.omega2[i] * x0[i];
+            for k in 0..4 {
+                let s = tau * factorial(k) * th.powi(k as i32) * self.cubic[k][i];
+                let (a, b) = ab(k + 1);
+                xi += s * b * tau;
+                vi += s * a;
+            }
+            wx[i] = xi;
+            wv[i] = vi;
+        }
+        let (q, qd) = out.split_at_mut(self.n);
+        self.modal.to_physical(q, wx, tmp);
+        self.modal.to_physical(qd, wv, tmp);
+    }
+
+    /// The step loop; on error the caller rolls back.
+    fn run(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t_end: f64,
+        max_steps: u64,
+        mut obs: Observer<'_>,
+    ) -> Result<(), IntegrationError> {
+        self.load(sys)?;
+        self.dense.valid = false;
+        // the inputs may have changed since the last call: G1 afresh, no
+        // history of the remainder
+        self.start(sys)?;
+        self.prev_h = 0.0;
+        if self.state.h == 0.0 {
+            // one radian of the slowest oscillator, or the whole interval
+            let w0 = self.modal.omega.iter().copied().find(|&w| w > 0.0).unwrap_or(1.0);
+            self.state.h = (1.0 / w0).min(t_end - self.state.t);
+        }
+        let mut rejected = false;
+        let mut n_steps = 0u64;
+        loop {
+            let (h, t_new, last) = self.state.next_step(t_end, n_steps, max_steps)?;
+            let err = self.trial_step(sys, h, t_new)?;
+            n_steps += 1;
+            if err <= 1.0 {
+                self.state.stats.steps_accepted += 1;
+                let mut h_new = h * self.ctrl.accept_factor(err, self.err_old);
+                if rejected {
+                    h_new = h_new.min(h);
+                }
+                if last && h < self.state.h {
+                    self.state.h = self.state.h.max(h_new);
+                } else {
+                    self.state.h = h_new;
+                    self.err_old = err.max(ERR_OLD_MIN);
+                }
+                let t0 = self.state.t;
+                let observe_inside = obs.as_ref().is_some_and(|(g, _)| g.peek().is_some_and(|tk| tk < t_new));
+                if observe_inside {
+                    self.build_dense(t0, h);
+                    // the step's start state for the flow, kept in ex/ev
+                    self.ex.copy_from_slice(&self.x);
+                    self.ev.copy_from_slice(&self.v);
+                }
+                std::mem::swap(&mut self.x, &mut self.x1);
+                std::mem::swap(&mut self.v, &mut self.v1);
+                std::mem::swap(&mut self.prev_g, &mut self.g[0]);
+                self.prev_h = h;
+                self.g.swap(0, G6);
+                self.state.y.copy_from_slice(&self.ynew);
+                self.state.t = t_new;
+                if let Some((grid, observe)) = obs.as_mut() {
+                    // the work vectors leave self so that the flow can borrow it
+                    let (mut wx, mut wv) = (std::mem::take(&mut self.hx), std::mem::take(&mut self.hv));
+                    let mut buf = std::mem::take(&mut self.err);
+                    let mut tmp = std::mem::take(&mut self.tmp);
+                    let me = &*self;
+                    report_step(grid, t_new, last, &me.state.y, &mut buf, &mut **observe, |t, out| {
+                        me.dense_eval(&me.ex, &me.ev, t, out, &mut wx, &mut wv, &mut tmp)
+                    });
+                    self.hx = wx;
+                    self.hv = wv;
+                    self.err = buf;
+                    self.tmp = tmp;
+                }
+                if last {
+                    return Ok(());
+                }
+                rejected = false;
+            } else {
+                self.state.stats.steps_rejected += 1;
+                rejected = true;
+                self.state.h = h * self.ctrl.reject_factor(err);
+                if step_too_small(self.state.t, self.state.h) {
+                    return Err(IntegrationError::StepSizeTooSmall { t: self.state.t, h: self.state.h });
+                }
+            }
+        }
+    }
+
+    fn advance_impl(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t_end: f64,
+        max_steps: u64,
+        obs: Observer<'_>,
+    ) -> Result<(), IntegrationError> {
+        if !self.state.check_call(sys, t_end)? {
+            return Ok(());
+        }
+        let e0 = self.err_old;
+        self.state.checkpoint();
+        let r = self.run(sys, t_end, max_steps, obs);
+        if r.is_err() {
+            self.state.rollback();
+            self.err_old = e0;
+            self.dense.valid = false;
+        }
+        r
+    }
+}
+
+impl Integrator for ExpRk {
+    fn state(&self) -> &StepState {
+        &self.state
+    }
+    fn state_mut(&mut self) -> &mut StepState {
+        &mut self.state
+    }
+    fn reset(&mut self, t0: f64, y0: &[f64]) {
+        if y0.len() != self.state.dim() {
+            *self = ExpRk::new(y0.len(), self.state.tol);
+        }
+        self.state.reset(t0, y0);
+        self.err_old = ERR_OLD_MIN;
+        self.dense.valid = false;
+        self.loaded = false;
+    }
+
+    fn advance_to(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        t_end: f64,
+        max_steps: u64,
+        obs: Option<Observations<'_>>,
+    ) -> Result<(), IntegrationError> {
+        on_grid(self.state.t, t_end, obs, |o| self.advance_impl(sys, t_end, max_steps, o))
+    }
+
+    fn save(&self) -> SavedIntegrator {
+        SavedIntegrator::ExpRk(SavedErk { step: self.state.save_step(), err_old: self.err_old })
+    }
+
+    fn restore(&mut self, saved: &SavedIntegrator) -> Result<(), String> {
+        let SavedIntegrator::ExpRk(s) = saved else {
+            return Err(saved.wrong_method("ExpRk"));
+        };
+        s.step.check(self.state.dim())?;
+        if !(s.err_old > 0.0) || !s.err_old.is_finite() {
+            return Err(format!("saved integrator state has invalid error norm {}", s.err_old));
+        }
+        self.state.restore_step(&s.step);
+        self.err_old = s.err_old;
+        self.dense.valid = false;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::integrators::Dop853;
+
+    /// Two oscillators, ω = 1 and 1000 rad/s (M = diag(1, 2)), the stiff one
+    /// driven by the square of the slow one (quasi-statically q2 ≈ −¼ q1²),
+    /// the slow one by a cubic, a damping, the stiff coordinate and a
+    /// harmonic force: the shape of the plate's level full (in-plane modes
+    /// driven by the transverse motion).
+    struct StiffPair {
+        m: DMatrix<f64>,
+        k: DMatrix<f64>,
+    }
+
+    impl StiffPair {
+        fn new() -> Self {
+            StiffPair {
+                m: DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 2.0]),
+                k: DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 2e6]),
+            }
+        }
+        fn force(t: f64, y: &[f64], f: &mut [f64]) {
+            f[0] = t.cos() - 0.5 * y[0].powi(3) - 0.1 * y[1] - 0.01 * y[2];
+            f[1] = -5e5 * y[0] * y[0];
+        }
+    }
+
+    impl OdeSystem for StiffPair {
+        fn dim(&self) -> usize {
+            4
+        }
+        fn rhs(&mut self, t: f64, y: &[f64], d: &mut [f64]) {
+            let mut f = [0.0; 2];
+            Self::force(t, y, &mut f);
+            d[0] = y[2];
+            d[1] = y[3];
+            d[2] = (f[0] - y[0]) / 1.0;
+            d[3] = (f[1] - 2e6 * y[1]) / 2.0;
+        }
+        fn second_order(&self) -> Option<(&DMatrix<f64>, &DMatrix<f64>)> {
+            Some((&self.m, &self.k))
+        }
+        fn second_order_force(&mut self, t: f64, y: &[f64], f: &mut [f64]) {
+            Self::force(t, y, f);
+        }
+    }
+
+    /// The stiff coordinate at its quasi-static value −¼ q1².
+    const Y0: [f64; 4] = [1.0, -0.25, 0.0, 0.0];
+
+    fn run(it: &mut dyn Integrator, t_end: f64) -> Vec<f64> {
+        it.reset(0.0, &Y0);
+        it.advance(&mut StiffPair::new(), t_end, 10_000_000).unwrap();
+        it.y().to_vec()
+    }
+
+    fn reference(t_end: f64) -> Vec<f64> {
+        run(&mut Dop853::new(4, Tolerances { rtol: 1e-13, atol: 1e-16 }), t_end)
+    }
+
+    fn rel_err(a: &[f64], b: &[f64]) -> f64 {
+        // each coordinate's displacement and rate relative to its own size
+        (0..2).map(|i| (a[i] - b[i]).abs() / b[i].abs().max(0.1)).fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn agrees_with_dop853_in_the_modes_of_k_and_m() {
+        let t_end = 10.0;
+        let yref = reference(t_end);
+        let tol = Tolerances { rtol: 1e-8, atol: 1e-12 };
+        let mut ex = ExpRk::new(4, tol);
+        let y = run(&mut ex, t_end);
+        assert!(rel_err(&y, &yref) < 1e-6, "{y:?} vs {yref:?}");
+        assert_eq!(ex.frequencies().len(), 2);
+        assert!((ex.frequencies()[0] - 1.0).abs() < 1e-12 && (ex.frequencies()[1] - 1000.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn error_follows_the_tolerance() {
+        let t_end = 10.0;
+        let yref = reference(t_end);
+        let err = |rtol: f64| {
+            let y = run(&mut ExpRk::new(4, Tolerances { rtol, atol: 1e-14 }), t_end);
+            rel_err(&y, &yref)
+        };
+        let (e4, e7, e10) = (err(1e-4), err(1e-7), err(1e-10));
+        assert!(e4 < 1e-2 && e7 < 1e-5 && e10 < 1e-8, "errors {e4:e} {e7:e} {e10:e}");
+        assert!(e10 < e7 && e7 < e4, "errors {e4:e} {e7:e} {e10:e}");
+    }
+
+    #[test]
+    fn observations_follow_the_solution() {
+        let tol = Tolerances { rtol: 1e-9, atol: 1e-14 };
+        let mut ex = ExpRk::new(4, tol);
+        ex.reset(0.0, &Y0);
+        let mut seen = Vec::new();
+        ex.advance_observed(&mut StiffPair::new(), 5.0, 1_000_000, 0.0, 0.37, &mut |t, y| seen.push((t, y.to_vec())))
+            .unwrap();
+        assert_eq!(seen.len(), 13);
+        for (t, y) in seen {
+            let yref = reference(t);
+            assert!(rel_err(&y, &yref) < 1e-6, "t = {t}: {y:?} vs {yref:?}");
+        }
+    }
+
+    #[test]
+    fn restore_continues_bit_for_bit() {
+        let tol = Tolerances { rtol: 1e-7, atol: 1e-12 };
+        let mut a = ExpRk::new(4, tol);
+        a.reset(0.0, &Y0);
+        let mut sys = StiffPair::new();
+        a.advance(&mut sys, 1.0, 100_000).unwrap();
+        let saved = a.save();
+        a.advance(&mut sys, 2.0, 100_000).unwrap();
+        let mut b = ExpRk::new(4, tol);
+        b.restore(&saved).unwrap();
+        b.advance(&mut sys, 2.0, 100_000).unwrap();
+        assert_eq!(a.y(), b.y());
+        assert_eq!(a.stats(), b.stats());
+        // a state of another method is refused, the integrator unchanged
+        let other = Dop853::new(4, tol).save();
+        assert!(b.restore(&other).unwrap_err().contains("ExpRk"));
+        assert_eq!(a.y(), b.y());
+    }
+
+    /// A first-order system without M and K.
+    struct NotSecondOrder;
+    impl OdeSystem for NotSecondOrder {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn rhs(&mut self, _t: f64, y: &[f64], d: &mut [f64]) {
+            d[0] = y[1];
+            d[1] = -y[0];
+        }
+    }
+
+    #[test]
+    fn refuses_systems_without_the_second_order_form() {
+        let mut ex = ExpRk::new(2, Tolerances { rtol: 1e-6, atol: 1e-9 });
+        ex.reset(0.0, &[1.0, 0.0]);
+        let e = ex.advance(&mut NotSecondOrder, 1.0, 1000).unwrap_err();
+        assert!(matches!(&e, IntegrationError::BadArgument(m) if m.contains("M q̈ + K q")), "{e:?}");
+        assert_eq!((ex.t(), ex.y()), (0.0, &[1.0, 0.0][..]));
+        // M not positive definite
+        struct BadMass(DMatrix<f64>);
+        impl OdeSystem for BadMass {
+            fn dim(&self) -> usize {
+                2
+            }
+            fn rhs(&mut self, _t: f64, _y: &[f64], d: &mut [f64]) {
+                d.fill(0.0);
+            }
+            fn second_order(&self) -> Option<(&DMatrix<f64>, &DMatrix<f64>)> {
+                Some((&self.0, &self.0))
+            }
+        }
+        let e = ex.advance(&mut BadMass(DMatrix::from_element(1, 1, -1.0)), 1.0, 1000).unwrap_err();
+        assert!(matches!(&e, IntegrationError::BadArgument(m) if m.contains("positive definite")), "{e:?}");
+    }
+
+    #[test]
+    fn phi_functions_of_an_oscillator() {
+        // φ_1(iθ) = (e^{iθ} − 1)/(iθ), φ_2 = (φ_1 − 1)/(iθ): both branches
+        for theta in [0.3, 0.999, 1.0, 1.001, 7.0, 300.0] {
+            let p = phis(theta);
+            let z = Complex::new(0.0, theta);
+            let e = Complex::new(theta.cos(), theta.sin());
+            let p1 = (e - 1.0) / z;
+            let p2 = (p1 - 1.0) / z;
+            let tol = 1e-14;
+            assert!(
+                (p[0] - e).norm() < 1e-15 && (p[1] - p1).norm() < tol && (p[2] - p2).norm() < tol,
+                "θ = {theta}: {p:?}"
+            );
+        }
+        // a slow mode: the series, φ_1(iθ) = 1 + iθ/2 − θ²/6 + …
+        let p = phis(1e-3);
+        assert!((p[1] - Complex::new(1.0 - 1e-6 / 6.0 + 1e-12 / 120.0, 5e-4 - 1e-9 / 24.0)).norm() < 1e-16);
+        // the series and the recursion meet at θ = 1
+        let (a, b) = (phis(1.0 - 1e-12), phis(1.0));
+        for k in 0..5 {
+            assert!((a[k] - b[k]).norm() < 1e-11, "φ_{k}: {} vs {}", a[k], b[k]);
+        }
+        // θ = 0: f(Z) = f(0) + f′(0) Z, e.g. e^Z = I + Z, the weights of z1 sum to φ_1(0) = 1
+        let mut c = [[0.0; 2]; NF];
+        coefficients(0.0, &mut c);
+        assert_eq!(c[E1], [1.0, 1.0]);
+        assert_eq!(c[E2], [1.0, 0.5]);
+        assert!((c[B1][0] + c[B4][0] + c[B5][0] - 1.0).abs() < 1e-15);
+        // U5's weights sum to c5 φ_1(c5 Z) at 0: ½
+        assert!((c[A51][0] + 2.0 * c[A52][0] + c[A54][0] - 0.5).abs() < 1e-15);
+        // the quadrature-error weight vanishes for a slow mode (θ → 0)
+        assert!(c[WQ][0].abs() < 1e-15);
+    }
+}
