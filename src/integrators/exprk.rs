@@ -119,6 +119,23 @@ fn factorial(k: usize) -> f64 {
     (1..=k).map(|i| i as f64).product()
 }
 
+/// h with its mantissa cut to 4 bits: 16 lengths per octave, ≤ 6.25 %
+/// below h (exact in the bits, the same on every machine).
+fn quantized(h: f64) -> f64 {
+    f64::from_bits(h.to_bits() & !((1u64 << 48) - 1))
+}
+
+/// The next step length after `current` for the controller's `proposal`:
+/// shorter at once, longer only by 25 % or more, quantized, so that runs
+/// of steps share one set of coefficients.
+fn next_length(current: f64, proposal: f64) -> f64 {
+    if proposal < current || proposal >= 1.25 * current {
+        quantized(proposal)
+    } else {
+        current
+    }
+}
+
 /// φ_0..φ_4 at z = iθ (θ ≥ 0).
 fn phis(theta: f64) -> [Complex<f64>; 5] {
     let z = Complex::new(0.0, theta);
@@ -262,9 +279,11 @@ pub struct ExpRk {
     omega2: Vec<f64>,
     /// Scratch of the products with Φ.
     tmp: Vec<f64>,
-    /// Step length of `coef` (0: none).
+    /// Step length of `coef` (0: none), and the previous length's.
     coef_h: f64,
     coef: Vec<[[f64; 2]; NF]>,
+    coef_alt_h: f64,
+    coef_alt: Vec<[[f64; 2]; NF]>,
     /// Modal state (η, η̇) at t, the stage input, the new solution.
     x: Vec<f64>,
     v: Vec<f64>,
@@ -318,6 +337,8 @@ impl ExpRk {
             omega2: Vec::new(),
             coef_h: 0.0,
             coef: vec![[[0.0; 2]; NF]; n],
+            coef_alt_h: 0.0,
+            coef_alt: vec![[[0.0; 2]; NF]; n],
             x: z(),
             v: z(),
             ux: z(),
@@ -368,10 +389,18 @@ impl ExpRk {
         self.tmp = vec![0.0; len];
         self.loaded = true;
         self.coef_h = 0.0;
+        self.coef_alt_h = 0.0;
         Ok(())
     }
 
+    /// The coefficients of step length h in `coef`: kept from the last two
+    /// lengths (the steps of a call and its landing step), else computed.
     fn set_coefficients(&mut self, h: f64) -> Result<(), IntegrationError> {
+        if h == self.coef_h {
+            return Ok(());
+        }
+        std::mem::swap(&mut self.coef, &mut self.coef_alt);
+        std::mem::swap(&mut self.coef_h, &mut self.coef_alt_h);
         if h == self.coef_h {
             return Ok(());
         }
@@ -651,7 +680,7 @@ impl ExpRk {
         if self.state.h == 0.0 {
             // one radian of the slowest oscillator, or the whole interval
             let w0 = self.modal.omega.iter().copied().find(|&w| w > 0.0).unwrap_or(1.0);
-            self.state.h = (1.0 / w0).min(t_end - self.state.t);
+            self.state.h = quantized(1.0 / w0).min(t_end - self.state.t);
         }
         let mut rejected = false;
         let mut n_steps = 0u64;
@@ -666,9 +695,9 @@ impl ExpRk {
                     h_new = h_new.min(h);
                 }
                 if last && h < self.state.h {
-                    self.state.h = self.state.h.max(h_new);
+                    self.state.h = next_length(self.state.h, self.state.h.max(h_new));
                 } else {
-                    self.state.h = h_new;
+                    self.state.h = next_length(h, h_new);
                     self.err_old = err.max(ERR_OLD_MIN);
                 }
                 let t0 = self.state.t;
@@ -707,7 +736,7 @@ impl ExpRk {
             } else {
                 self.state.stats.steps_rejected += 1;
                 rejected = true;
-                self.state.h = h * self.ctrl.reject_factor(err);
+                self.state.h = quantized(h * self.ctrl.reject_factor(err));
                 if step_too_small(self.state.t, self.state.h) {
                     return Err(IntegrationError::StepSizeTooSmall { t: self.state.t, h: self.state.h });
                 }
