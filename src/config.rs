@@ -290,6 +290,24 @@ pub struct Initial {
     /// is a state); must be 0 with the speed drive, whose ω is an input.
     #[serde(skip_serializing_if = "is_default")]
     pub omega: f64,
+    /// The in-plane start at the level full: `given` (q, q̇ as written) or
+    /// `equilibrium` (q_m at the membrane's static balance for the start's
+    /// q3 and hub rates, q̇_m its rate; the written in-plane q, q̇ are added
+    /// as deviations from it).
+    #[serde(skip_serializing_if = "is_default")]
+    pub membrane: Membrane,
+}
+
+/// The in-plane start of the level full (`initial.membrane`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Membrane {
+    /// The in-plane coordinates as written (zero by default): the membrane
+    /// rings at its own frequencies from any transverse start.
+    #[default]
+    Given,
+    /// At the membrane's static balance ([`crate::model::Plate::membrane_at_equilibrium`]).
+    Equilibrium,
 }
 
 /// The whole configuration.
@@ -664,6 +682,15 @@ impl Config {
                 return Err(err(field, format!("value {v} is not allowed: must be a finite number >= 0")));
             }
         }
+        if self.initial.membrane == Membrane::Equilibrium && self.level != Level::Full {
+            return Err(err(
+                "initial.membrane",
+                format!(
+                    "value \"equilibrium\" is not allowed with level \"{}\": only the level full has in-plane states (the others condense the membrane)",
+                    self.level.name()
+                ),
+            ));
+        }
         let n = self.n_states();
         for (name, v) in [("initial.q", &self.initial.q), ("initial.qd", &self.initial.qd)] {
             if !v.is_empty() && v.len() != n {
@@ -766,6 +793,8 @@ mod tests {
             (r#"{"level":"nonlinear","solver":{"method":"cexp"}}"#, "solver.method"),
             (r#"{"level":"full","solver":{"method":"magnus"}}"#, "solver.method"),
             (r#"{"initial":{"q":[1,2]}}"#, "initial.q"),
+            (r#"{"initial":{"membrane":"equilibrium"}}"#, "initial.membrane"),
+            (r#"{"level":"nonlinear","initial":{"membrane":"equilibrium"}}"#, "initial.membrane"),
             (r#"{"plate":{"a":"wide"}}"#, "plate.a"),
             (r#"{"hub":{"drive":"torque"}}"#, "hub.J_rotor"),
             (r#"{"hub":{"drive":"torque","J_rotor":-1}}"#, "hub.J_rotor"),

@@ -129,6 +129,14 @@ pub fn run(cfg: &Config, scene: &Scene, t_end: f64) -> Result<Run, RunError> {
     let mut sim = Simulation::new(plate);
     let profile = scene.profile.clone();
     let hub = move |t: f64| profile.eval(t);
+    let (w0, wd0) = hub(0.0);
+    if !sim.settle_membrane(w0, wd0) {
+        let why = "initial.membrane \"equilibrium\": the membrane's balance is singular at the start".to_string();
+        return Err(RunError::Integration {
+            label: cfg.level.name().into(),
+            source: crate::integrators::IntegrationError::BadArgument(why),
+        });
+    }
     let n = (t_end / scene.dt_out).round().max(1.0) as usize;
     let mut r = Run {
         t: Vec::with_capacity(n + 1),

@@ -119,6 +119,19 @@ impl Simulation {
         Simulation { scratch: plate.scratch(), plate, integ, tol, t_rigid: 0.0, j_rotor, dim, qdd, evaluations: 0 }
     }
 
+    /// Apply `initial.membrane` ([`Plate::membrane_at_equilibrium`]) to
+    /// the current state for the hub rates (ω, ω̇) at its time, and restart
+    /// there. False (state unchanged) if the membrane's balance is singular.
+    pub fn settle_membrane(&mut self, omega: f64, omega_dot: f64) -> bool {
+        let (mut q, mut qd) = (self.q().to_vec(), self.qd().to_vec());
+        if !self.plate.membrane_at_equilibrium(&mut q, &mut qd, omega, omega_dot) {
+            return false;
+        }
+        let t = self.t();
+        self.reset(t, &q, &qd);
+        true
+    }
+
     /// Restart at t0 from (q, q̇) (with the torque-driven hub at the current ω).
     pub fn reset(&mut self, t0: f64, q: &[f64], qd: &[f64]) {
         let omega = self.omega().unwrap_or(0.0);

@@ -388,3 +388,58 @@ fn exprk_steps_over_the_in_plane_modes() {
     assert!(dev(&w_dp) < 1e-8, "DOP853 deviates {:e}", dev(&w_dp));
     assert!(4 * s_ex < s_dp, "exprk {s_ex} steps, DOP853 {s_dp}");
 }
+
+/// `initial.membrane = "equilibrium"` at the level full: the in-plane rows
+/// of the equations of motion balance at the start (the in-plane
+/// acceleration vanishes, against the given start's, where the membrane is
+/// released out of balance and rings), also at a hub speed and
+/// acceleration; the start's in-plane rate is the derivative of the
+/// balance along q̇3 (against central differences of the balance itself).
+#[test]
+fn membrane_equilibrium_start_balances_the_in_plane_rows() {
+    let json = r#"{"level":"full","modes":{"transverse":[2,2],"inplane":[4,4]},"initial":{"membrane":"equilibrium"}}"#;
+    let plate = Plate::new(&cfg(json));
+    let (nd, n3) = (plate.nd, plate.asm.n3);
+    let h = 0.02;
+    let mut q = vec![0.0; nd];
+    q[..n3].copy_from_slice(&[0.3 * h, 0.1 * h, -0.05 * h, 0.02 * h]);
+    let mut s = plate.scratch();
+    let inplane_accel = |q: &[f64], qd: &[f64], w: f64, wd: f64, s: &mut Scratch| {
+        let mut a = vec![0.0; nd];
+        plate.accel(q, qd, w, wd, s, &mut a);
+        a[n3..].iter().fold(0.0f64, |m, v| m.max(v.abs()))
+    };
+    for (w, wd) in [(0.0, 0.0), (30.0, 5.0)] {
+        let qd = vec![0.0; nd];
+        let given = inplane_accel(&q, &qd, w, wd, &mut s);
+        let (mut qe, mut qde) = (q.clone(), qd.clone());
+        assert!(plate.membrane_at_equilibrium(&mut qe, &mut qde, w, wd));
+        assert_eq!(&qe[..n3], &q[..n3], "the transverse start is kept");
+        assert!(qe[n3..].iter().any(|v| v.abs() > 0.0));
+        let balanced = inplane_accel(&qe, &qde, w, wd, &mut s);
+        assert!(
+            balanced < 1e-9 * given,
+            "ω = {w}: in-plane acceleration {balanced:e} against {given:e} from the given start"
+        );
+    }
+    // the rate along q̇3 (at rest)
+    let mut qd = vec![0.0; nd];
+    qd[..n3].copy_from_slice(&[1.0, -0.5, 0.2, 0.3]);
+    let (mut qe, mut qde) = (q.clone(), qd.clone());
+    assert!(plate.membrane_at_equilibrium(&mut qe, &mut qde, 0.0, 0.0));
+    let eps = 1e-4;
+    let shifted = |sign: f64| {
+        let mut qs: Vec<f64> = q.iter().zip(&qd).map(|(a, b)| a + sign * eps * b).collect();
+        qs[n3..].fill(0.0);
+        let mut z = vec![0.0; nd];
+        assert!(plate.membrane_at_equilibrium(&mut qs, &mut z, 0.0, 0.0));
+        qs
+    };
+    let (p, m) = (shifted(1.0), shifted(-1.0));
+    let scale = qde[n3..].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    assert!(scale > 0.0);
+    for i in n3..nd {
+        let fd = (p[i] - m[i]) / (2.0 * eps);
+        assert!((fd - qde[i]).abs() < 1e-8 * scale, "q̇_m[{i}]: {} against central differences {fd}", qde[i]);
+    }
+}

@@ -654,6 +654,12 @@ fn simulate(cfg: &Config, scene: &Scene, out_path: &Path, outputs: &str) -> Resu
     writeln!(w, "{}", names.join(",")).map_err(write_err)?;
     let profile = scene.profile.clone();
     let hub = move |t: f64| profile.eval(t);
+    let (w0, wd0) = hub(0.0);
+    if !sim.settle_membrane(w0, wd0) {
+        return Err(Fail::Numerical(
+            "initial.membrane \"equilibrium\": the membrane's balance is singular at the start".into(),
+        ));
+    }
     let mut row = Vec::new();
     let mut write_row =
         |sim: &mut Simulation, t: f64, q: &[f64], qd: &[f64], w: &mut dyn Write| -> std::io::Result<()> {

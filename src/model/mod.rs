@@ -772,6 +772,54 @@ impl Plate {
         }
     }
 
+    /// With `initial.membrane = "equilibrium"` at the level full: the
+    /// in-plane parts of (q, q̇) replaced by the membrane's static balance
+    /// for the transverse q3, q̇3 and the hub rates (ω, ω̇), plus the parts
+    /// given (deviations). The in-plane rows of the generalized force are
+    /// linear in q_m, f_m = f_m0(q3, q̇3, ω, ω̇) − J q_m with
+    /// J = K_mm + ω² C_mm + ω̇ E_mm (N/m), so q_m* = J⁻¹ f_m0 (m); its rate
+    /// q̇_m* = J⁻¹ (ḟ_m0 − J̇ q_m*) follows q̇3 and d(ω²)/dt = 2ωω̇ (central
+    /// differences, exact for f_m0 quadratic in q3 and linear in ω²; the
+    /// ω̈ terms are dropped). Otherwise nothing changes. False if J is
+    /// singular (the state is then left alone).
+    pub fn membrane_at_equilibrium(&self, q: &mut [f64], qd: &mut [f64], omega: f64, omega_dot: f64) -> bool {
+        if self.level != Level::Full || self.cfg.initial.membrane != crate::config::Membrane::Equilibrium {
+            return true;
+        }
+        let (nd, n3) = (self.nd, self.asm.n3);
+        let nm = nd - n3;
+        let mut s = self.scratch();
+        let w2 = omega * omega;
+        // f_m0 at (q3, q̇3; q_m = q̇_m = 0) for (q3, ω²)
+        let mut f_m0 = |q3: &[f64], qd3: &[f64], w2: f64| -> DVector<f64> {
+            let (mut qq, mut qqd) = (vec![0.0; nd], vec![0.0; nd]);
+            qq[..n3].copy_from_slice(q3);
+            qqd[..n3].copy_from_slice(qd3);
+            self.generalized_force(&qq, &qqd, w2.max(0.0).sqrt() * omega.signum(), omega_dot, &mut s, true);
+            s.force.rows(n3, nm).into_owned()
+        };
+        let block = |m: &DMatrix<f64>| m.view((n3, n3), (nm, nm)).into_owned();
+        let (kmm, cmm, emm) = (block(&self.kd), block(&self.cd), block(&self.gd));
+        let j = &kmm + &cmm * w2 + &emm * omega_dot;
+        let Some(lu) = Some(j.clone().lu()).filter(|lu| lu.is_invertible()) else { return false };
+        let (q3, qd3) = (q[..n3].to_vec(), qd[..n3].to_vec());
+        let f0 = f_m0(&q3, &qd3, w2);
+        let Some(qm) = lu.solve(&f0) else { return false };
+        // ḟ_m0 along (q̇3, 2ωω̇) by central differences of unit size in the
+        // direction's own scale
+        let eps = 1e-3;
+        let (qp, qm_): (Vec<f64>, Vec<f64>) = q3.iter().zip(&qd3).map(|(a, b)| (a + eps * b, a - eps * b)).unzip();
+        let dw2 = 2.0 * omega * omega_dot;
+        let fdot = (f_m0(&qp, &qd3, w2 + eps * dw2) - f_m0(&qm_, &qd3, w2 - eps * dw2)) / (2.0 * eps);
+        let jdot_q = &cmm * (&qm * dw2);
+        let Some(qdm) = lu.solve(&(fdot - jdot_q)) else { return false };
+        for i in 0..nm {
+            q[n3 + i] += qm[i];
+            qd[n3 + i] += qdm[i];
+        }
+        q.iter().chain(qd.iter()).all(|v| v.is_finite())
+    }
+
     /// (M, K) of the dynamic coordinates, for the second-order form
     /// M q̈ + K q = F (K: bending, and at the level full the membrane's
     /// K_mm; every other term, the condensed membrane included, is in F).

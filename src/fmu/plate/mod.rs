@@ -243,8 +243,14 @@ impl PlateFmu {
                 }
             };
             let nd = plate.nd;
-            let q0 = if self.cfg.initial.q.is_empty() { vec![0.0; nd] } else { self.cfg.initial.q.clone() };
-            let qd0 = if self.cfg.initial.qd.is_empty() { vec![0.0; nd] } else { self.cfg.initial.qd.clone() };
+            let mut q0 = if self.cfg.initial.q.is_empty() { vec![0.0; nd] } else { self.cfg.initial.q.clone() };
+            let mut qd0 = if self.cfg.initial.qd.is_empty() { vec![0.0; nd] } else { self.cfg.initial.qd.clone() };
+            if !plate.membrane_at_equilibrium(&mut q0, &mut qd0, self.omega, self.omega_dot) {
+                return Err(
+                    "initial.membrane \"equilibrium\": the membrane's balance is singular at the start's hub rates"
+                        .into(),
+                );
+            }
             let labels = &self.labels;
             bounds
                 .check_state(
