@@ -357,7 +357,7 @@ fn exprk_keeps_the_jacobi_integral_at_the_full_level() {
 
 /// The paper plate at the level full (3×3 transverse, 10×10 in-plane per
 /// field, 209 dofs), q[1](0) = 0.1 h, the first 5 ms of the spin-up: exprk
-/// at rtol 1e-6 follows DOP853 at rtol 1e-12 to 1e-5 of the deflection,
+/// at rtol 1e-4 follows DOP853 at rtol 1e-12 to 1e-5 of the deflection,
 /// with a quarter or less of DOP853's steps at its default rtol 1e-8 (DOP853
 /// is held by the in-plane modes' stability bound, up to 3.6e5 rad/s;
 /// exprk propagates them exactly).
@@ -380,7 +380,7 @@ fn exprk_steps_over_the_in_plane_modes() {
     };
     let (w_ref, _) = run("dop853", 1e-12);
     let (w_dp, s_dp) = run("dop853", 1e-8);
-    let (w_ex, s_ex) = run("exprk", 1e-6);
+    let (w_ex, s_ex) = run("exprk", 1e-4);
     let scale = w_ref.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let dev = |w: &[f64]| w.iter().zip(&w_ref).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / scale;
     assert_eq!(w_ex.len(), 5);
@@ -442,4 +442,33 @@ fn membrane_equilibrium_start_balances_the_in_plane_rows() {
         let fd = (p[i] - m[i]) / (2.0 * eps);
         assert!((fd - qde[i]).abs() < 1e-8 * scale, "q̇_m[{i}]: {} against central differences {fd}", qde[i]);
     }
+}
+
+/// exprk from the membrane's balance on a coarse in-plane basis (1×1
+/// transverse, 2×2 in-plane per field: in-plane modes from 2.6e4 rad/s,
+/// so that steps of ~10 µs have ωh below 1), the paper's spin-up with
+/// q[1](0) = 0.1 h, first 0.2 s: within 1e-7 of DOP853 at rtol 1e-12 at
+/// the default rtol.
+#[test]
+fn exprk_from_the_membrane_balance_on_a_coarse_in_plane_basis() {
+    let (ws, tr) = (2.0 * std::f64::consts::PI, 25.0);
+    let (k, c) = (ws / tr, 2.0 * std::f64::consts::PI / tr);
+    let hub = move |t: f64| (k * (t - (c * t).sin() / c), k * (1.0 - (c * t).cos()));
+    let run = |solver: &str| {
+        let json = format!(
+            r#"{{"level":"full","modes":{{"transverse":[1,1],"inplane":[2,2]}},"initial":{{"q":[0.002,0,0,0,0,0,0,0,0],"membrane":"equilibrium"}},"solver":{solver}}}"#
+        );
+        let mut sim = Simulation::new(Plate::new(&cfg(&json)));
+        let (w0, wd0) = hub(0.0);
+        assert!(sim.settle_membrane(w0, wd0));
+        let mut w = Vec::new();
+        sim.advance_observed(&hub, 0.2, u64::MAX / 4, 0.01, 0.01, &mut |_, q, _| w.push(q[0])).unwrap();
+        w
+    };
+    let w_ref = run(r#"{"method":"dop853","rtol":1e-12}"#);
+    let w_ex = run(r#"{"method":"exprk"}"#);
+    let scale = w_ref.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let dev = w_ex.iter().zip(&w_ref).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / scale;
+    assert_eq!(w_ex.len(), 20);
+    assert!(dev < 1e-7, "exprk deviates {dev:e}");
 }

@@ -34,8 +34,8 @@
 //! z1 = e^Z z + h [(φ_1 − 3φ_2 + 4φ_3) G1 + (−φ_2 + 4φ_3) G4 + (4φ_2 − 8φ_3) G5]
 //! ```
 //!
-//! **Error estimate.** Two parts, as weighted RMS norms of their physical
-//! components (Φ applied), added: (i) the stage errors,
+//! **Error estimate.** Up to three parts, as weighted RMS norms of their
+//! physical components (Φ applied), added: (i) the stage errors,
 //! `h (2φ_2 − 4φ_3)(2G5 − G2 − G3)`, the difference to the embedded
 //! stiff-order-3 solution with weights (φ_1 − 3φ_2 + 4φ_3, 2φ_2 − 4φ_3,
 //! 2φ_2 − 4φ_3, −φ_2 + 4φ_3, 0); (ii) the quadrature error of the
@@ -46,18 +46,29 @@
 //! that of the cubic through the previous step's G1, G1, G5 and G6; on the
 //! first step of a call (no history: the inputs may have changed) a
 //! forward difference of the remainder along the flow (one evaluation).
-//! Part (ii) vanishes for slow modes (θ → 0) and decays like 1/θ² for
-//! stiff ones; it is largest for modes with θ ≈ 1, which is what bounds
-//! the step on the plate (the lowest in-plane modes). PI step control with
-//! the estimate taken as O(h⁴).
+//! (iii) The same for the quartic part e σ⁴, `h (24φ_5 + ¾φ_2 − 3½φ_3) e`,
+//! e the fourth divided difference through the G1 of the two previous
+//! steps, G1, G5 and G6 (from the third step of a call on). For a slow
+//! mode (θ → 0) the weight of (ii) vanishes (the nodes integrate cubics
+//! exactly) and (iii) is Simpson's −1/120: it is what sees a remainder
+//! that oscillates within the step, as a ringing membrane makes the
+//! transverse one do. (ii) and (iii) decay like 1/θ² for stiff modes and
+//! are largest for modes with θ ≈ 1, which is what bounds the step on the
+//! plate (the lowest in-plane modes). PI step control with the estimate
+//! taken as O(h⁴).
+//!
+//! **Limitation.** Where a ringing membrane's modes have θ ≲ 1 (a coarse
+//! in-plane basis, released out of balance), the estimate can miss part of
+//! the error of the oscillating remainder; `initial.membrane =
+//! "equilibrium"` removes the ringing (`tests/verification.rs`).
 //!
 //! **Dense output.** The exact flow of the oscillators under the cubic
 //! in time through G1, hG′, G5 (σ = ½) and G6 (σ = 1):
 //! `z(θh) = e^{θZ} z + θh Σ_k a_k k! θ^k φ_{k+1}(θZ)`.
 //!
 //! **Cost.** A step: five evaluations of F (stages 2–5, G6; six on a
-//! call's first step), three products with Φ or Φᵀ per evaluation and four
-//! for the estimate. Φ is block diagonal ([`Modal`]), so a product costs
+//! call's first step), three products with Φ or Φᵀ per evaluation and up
+//! to six for the estimate. Φ is block diagonal ([`Modal`]), so a product costs
 //! Σ n_b², not n² (the paper plate at the level full: 9 + 4 · 50²). The first call after
 //! construction or `reset` computes the modes (a Cholesky factor and a
 //! symmetric eigen-decomposition, O(n³)); nothing is allocated after it.
@@ -81,7 +92,7 @@ const DQ_RATIO: f64 = 1024.0;
 
 /// The functions of Z a step needs, as linear combinations of φ_k(cZ):
 /// `(coefficient, k, c)` terms. Index constants below name them.
-const FUNCTIONS: [&[(f64, usize, f64)]; 15] = [
+const FUNCTIONS: [&[(f64, usize, f64)]; 16] = [
     &[(1.0, 0, 1.0)],                                                                 // E1 = e^Z
     &[(1.0, 0, 0.5)],                                                                 // E2 = e^{Z/2}
     &[(0.5, 1, 0.5)],                                                                 // S2
@@ -97,6 +108,7 @@ const FUNCTIONS: [&[(f64, usize, f64)]; 15] = [
     &[(4.0, 2, 1.0), (-8.0, 3, 1.0)],                                                 // B5
     &[(2.0, 2, 1.0), (-4.0, 3, 1.0)],                                                 // WJ
     &[(6.0, 4, 1.0), (0.5, 2, 1.0), (-3.0, 3, 1.0)],                                  // WQ
+    &[(24.0, 5, 1.0), (0.75, 2, 1.0), (-3.5, 3, 1.0)],                                // W4
 ];
 const E1: usize = 0;
 const E2: usize = 1;
@@ -113,6 +125,7 @@ const B4: usize = 11;
 const B5: usize = 12;
 const WJ: usize = 13;
 const WQ: usize = 14;
+const W4: usize = 15;
 const NF: usize = FUNCTIONS.len();
 
 fn factorial(k: usize) -> f64 {
@@ -136,10 +149,10 @@ fn next_length(current: f64, proposal: f64) -> f64 {
     }
 }
 
-/// φ_0..φ_4 at z = iθ (θ ≥ 0).
-fn phis(theta: f64) -> [Complex<f64>; 5] {
+/// φ_0..φ_5 at z = iθ (θ ≥ 0).
+fn phis(theta: f64) -> [Complex<f64>; 6] {
     let z = Complex::new(0.0, theta);
-    let mut p = [Complex::new(0.0, 0.0); 5];
+    let mut p = [Complex::new(0.0, 0.0); 6];
     if theta < 1.0 {
         for (k, pk) in p.iter_mut().enumerate() {
             // Σ_j z^j / (j + k)!, 24 terms: the tail is below 1e-24
@@ -153,7 +166,7 @@ fn phis(theta: f64) -> [Complex<f64>; 5] {
         }
     } else {
         p[0] = Complex::new(theta.cos(), theta.sin());
-        for k in 0..4 {
+        for k in 0..5 {
             p[k + 1] = (p[k] - 1.0 / factorial(k)) / z;
         }
     }
@@ -308,6 +321,12 @@ pub struct ExpRk {
     /// its G1 (the remainder at its start).
     prev_h: f64,
     prev_g: Vec<f64>,
+    /// The step before it (length 0: none) and its G1.
+    prev2_h: f64,
+    prev2_g: Vec<f64>,
+    /// The quartic part of the remainder in σ (modal), when two steps of
+    /// history are at hand.
+    e4: Vec<f64>,
     /// Dense output: the remainder's cubic in time a_0..a_3 (modal).
     cubic: [Vec<f64>; 4],
 }
@@ -357,6 +376,9 @@ impl ExpRk {
             dense: DenseStep { valid: false, t0: 0.0, h: 0.0 },
             prev_h: 0.0,
             prev_g: z(),
+            prev2_h: 0.0,
+            prev2_g: z(),
+            e4: z(),
             cubic: [z(), z(), z(), z()],
         }
     }
@@ -556,15 +578,35 @@ impl ExpRk {
                 g[GD][i] = 4.0 * q - p;
             }
         }
-        // (i) h(2φ_2 − 4φ_3)(2G5 − G2 − G3), (ii) h(6φ_4 + ½φ_2 − 3φ_3) d
-        let mut norm = 0.0;
-        for part in [WJ, WQ] {
+        let quartic = self.prev_h > 0.0 && self.prev2_h > 0.0;
+        if quartic {
+            // the σ⁴ coefficient of the quartic through σ = −r1 − r2, −r1,
+            // 0, ½, 1 (the fourth divided difference)
+            let (r1, r2) = (self.prev_h / h, self.prev2_h / h);
+            let s = [-(r1 + r2), -r1, 0.0, 0.5, 1.0];
             let g = &self.g;
             for i in 0..n {
-                let s = if part == WJ {
-                    2.0 * g[G5][i] - g[G23][i]
-                } else {
-                    6.0 * g[0][i] + 2.0 * g[GD][i] - 8.0 * g[G5][i] + 2.0 * g[G6][i]
+                let mut d = [self.prev2_g[i], self.prev_g[i], g[0][i], g[G5][i], g[G6][i]];
+                for k in 1..5 {
+                    for j in (k..5).rev() {
+                        d[j] = (d[j] - d[j - 1]) / (s[j] - s[j - k]);
+                    }
+                }
+                self.e4[i] = d[4];
+            }
+        }
+        // (i) h(2φ_2 − 4φ_3)(2G5 − G2 − G3), (ii) h(6φ_4 + ½φ_2 − 3φ_3) d
+        let mut norm = 0.0;
+        for part in [WJ, WQ, W4] {
+            if part == W4 && !quartic {
+                continue;
+            }
+            let g = &self.g;
+            for i in 0..n {
+                let s = match part {
+                    WJ => 2.0 * g[G5][i] - g[G23][i],
+                    WQ => 6.0 * g[0][i] + 2.0 * g[GD][i] - 8.0 * g[G5][i] + 2.0 * g[G6][i],
+                    _ => self.e4[i],
                 };
                 let [a, b] = c[i][part];
                 self.ux[i] = h2 * b * s;
@@ -677,6 +719,7 @@ impl ExpRk {
         // history of the remainder
         self.start(sys)?;
         self.prev_h = 0.0;
+        self.prev2_h = 0.0;
         if self.state.h == 0.0 {
             // one radian of the slowest oscillator, or the whole interval
             let w0 = self.modal.omega.iter().copied().find(|&w| w > 0.0).unwrap_or(1.0);
@@ -710,7 +753,9 @@ impl ExpRk {
                 }
                 std::mem::swap(&mut self.x, &mut self.x1);
                 std::mem::swap(&mut self.v, &mut self.v1);
+                std::mem::swap(&mut self.prev2_g, &mut self.prev_g);
                 std::mem::swap(&mut self.prev_g, &mut self.g[0]);
+                self.prev2_h = self.prev_h;
                 self.prev_h = h;
                 self.g.swap(0, G6);
                 self.state.y.copy_from_slice(&self.ynew);
