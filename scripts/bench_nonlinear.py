@@ -25,6 +25,13 @@ targets in brackets):
     only the rhs evaluation differs), and of the independent SciPy
     implementation (scripts/pyplate.py, DOP853 at the same tolerances)
     [ahead of the SciPy peer];
+(e) level full as in (c), first --exprk-t-end s: the exponential
+    Runge-Kutta method (solver.method exprk) over an rtol sweep against
+    DOP853 of both trees at the default tolerances, every error against
+    DOP853 at rtol 1e-12 (this tree); exprk's cost at error 1e-6 on its
+    Pareto front and its ratio to the baseline [>= 100] and to the SciPy
+    peer of (c) [ahead]; one 1 ms fmi2DoStep at the level full from C
+    (--full-steps steps) for DOP853 (auto) and exprk [<= 10 ms];
 (d) level nonlinear against the transverse mode count n = k² (k = 1 …
     --kmax), the scene of docs/bench/scaling.md (constant speed ω₁/3,
     every mode at 1e-3 h), DOP853 at rtol 1e-8: cost per simulated second
@@ -161,6 +168,68 @@ def part_c(args, bins: dict, work: Path, log) -> dict:
         dp = max(abs(a - b) for a, b in zip(res["this"]["data"]["w_probe"], peer["data"]["w_probe"]))
         out["peer"] = {"cost_per_s": peer["run_s"] / scene["t_end"], "rhs": peer["nfev"], "w_probe_rel_diff": dp / scale}
     return out
+
+
+def part_e(args, bins: dict, work: Path, log) -> dict:
+    q = [0.0] * 209
+    q[0] = 0.1 * H
+    base = {"level": "full", "initial": {"q": q}}
+    scene = {**PAPER, "t_end": args.exprk_t_end, "dt_out": args.exprk_t_end / 10}
+    T = scene["t_end"]
+    with Binary(bins["this"]):
+        ref = bc.run_plate(with_rtol(base, 1e-12), scene, work / "e_ref", args.timeout)
+    if not ref.get("ok"):
+        return {"error": "reference failed: " + ref.get("error", "")}
+    runs = []
+    cases = [("this", "dop853", None), ("baseline", "dop853", None)] + [("this", "exprk", r) for r in
+                                                                        ([1e-3, 1e-4, 1e-5, 1e-6, 1e-8] if not args.quick else [1e-4, 1e-6])]
+    for tree, method, rtol in cases:
+        cfg = with_rtol(base, rtol)
+        cfg["solver"]["method"] = method
+        with Binary(bins[tree]):
+            r = bc.measure(lambda: bc.run_plate(cfg, scene, work / f"e_{tree}_{method}_{rtol}", args.timeout), args.repeats, 20.0)
+        e = bc.rel_err(ref["data"]["t"], ref["data"]["w_probe"], r["data"]["t"], r["data"]["w_probe"]) if r.get("ok") else None
+        row = {"tree": tree, "method": method, "rtol": rtol, "ok": bool(r.get("ok")), "error": e,
+               "cost_per_s": r["run_s"] / T if r.get("ok") else None, "steps": r.get("steps"), "rhs": r.get("nfev")}
+        runs.append(row)
+        log(f"  (e) {tree} {method} rtol {rtol if rtol is not None else 'default'}: error {bc.fmt(e, '.2e')}, "
+            f"{bc.fmt(row['cost_per_s'], '.3g')} s/s, {row['steps']} steps, {row['rhs']} rhs")
+    ex = [x for x in runs if x["method"] == "exprk" and x["ok"]]
+    c, kind = bc.cost_at([x["error"] for x in ex], [x["cost_per_s"] for x in ex], 1e-6)
+    # the same from the membrane's balance (initial.membrane = "equilibrium"), against its own reference
+    eq = {**base, "initial": {**base["initial"], "membrane": "equilibrium"}}
+    with Binary(bins["this"]):
+        ref_eq = bc.run_plate(with_rtol(eq, 1e-12), scene, work / "e_ref_eq", args.timeout)
+    runs_eq = []
+    if ref_eq.get("ok"):
+        for method, rtol in [("dop853", None), ("exprk", 1e-4), ("exprk", 1e-6), ("exprk", None)]:
+            cfg = with_rtol(eq, rtol)
+            cfg["solver"]["method"] = method
+            with Binary(bins["this"]):
+                r = bc.measure(lambda: bc.run_plate(cfg, scene, work / f"e_eq_{method}_{rtol}", args.timeout), args.repeats, 20.0)
+            e = bc.rel_err(ref_eq["data"]["t"], ref_eq["data"]["w_probe"], r["data"]["t"], r["data"]["w_probe"]) if r.get("ok") else None
+            row = {"method": method, "rtol": rtol, "ok": bool(r.get("ok")), "error": e,
+                   "cost_per_s": r["run_s"] / T if r.get("ok") else None, "steps": r.get("steps"), "rhs": r.get("nfev")}
+            runs_eq.append(row)
+            log(f"  (e) membrane equilibrium, {method} rtol {rtol if rtol is not None else 'default'}: error {bc.fmt(e, '.2e')}, "
+                f"{bc.fmt(row['cost_per_s'], '.3g')} s/s, {row['steps']} steps")
+    # one 1 ms doStep from C: DOP853 (auto) and exprk at the default rtol and at 1e-4
+    fmus = {}
+    with Binary(bins["this"]):
+        fmus["dop853 (auto), default rtol"] = bd.pack({"level": "full"}, work, "e_fmu_dop853")
+        fmus["exprk, default rtol"] = bd.pack({"level": "full", "solver": {"method": "exprk"}}, work, "e_fmu_exprk")
+        fmus["exprk, rtol 1e-4"] = bd.pack({"level": "full", "solver": {"method": "exprk", "rtol": 1e-4}}, work, "e_fmu_exprk4")
+    exe = bd_c_loop(work)
+    # the first doStep pays exprk's modes: timed alone, and the later steps as
+    # the difference of an N-step and a 1-step run
+    n = args.full_steps
+    first = {k: statistics.median([c_loop(exe, f, 1, 1e-3, []) for _ in range(args.repeats)]) for k, f in fmus.items()}
+    whole = {k: statistics.median([c_loop(exe, f, n, 1e-3, []) for _ in range(args.repeats)]) for k, f in fmus.items()}
+    dostep = {k: (n * whole[k] - first[k]) / (n - 1) for k in fmus}
+    for k in fmus:
+        log(f"  (e) doStep {k}: first {first[k] * 1e3:.2f} ms, then {dostep[k] * 1e3:.2f} ms")
+    return {"scene": scene, "ref_run_s": ref["run_s"], "runs": runs, "exprk_cost_at_1e-6": {"cost": c, "kind": kind}, "runs_eq": runs_eq,
+            "dostep_steps": n, "dostep_first_s": first, "dostep_s": dostep}
 
 
 def part_d(args, bins: dict, work: Path, log) -> dict:
@@ -334,6 +403,46 @@ def write_md(doc: dict, path: Path) -> None:
                   f"{c['peer']['w_probe_rel_diff']:.1e} of its maximum.", ""]
     elif "error" in c:
         L += ["## (c) level full", "", "failed: " + c["error"], ""]
+    e = doc.get("e", {})
+    if "runs" in e:
+        L += [f"## (e) level full (as in (c)), exponential Runge–Kutta (exprk) against DOP853, first {e['scene']['t_end']} s", "",
+              "Error: max |w_probe − w_ref| / max |w_ref| at the output points against DOP853 at rtol 1e-12 (this tree); cost: `plate "
+              "simulate`'s run time per simulated second (medians of up to the repeats), exprk's modes (a symmetric eigen-decomposition "
+              "per block of M and K) included.", "",
+              "| tree | method | rtol | error | cost (s/s) | steps | rhs |", "|---|---|---|---|---|---|---|"]
+        def err(x):
+            # the CSV holds 13 significant digits: a zero difference is below them
+            return "< 1e-13" if x == 0.0 else bc.fmt(x, ".2e")
+
+        for r in e["runs"]:
+            rt = f"{r['rtol']:g}" if r["rtol"] is not None else "default (1e-8)"
+            L.append(f"| {r['tree']} | {r['method']} | {rt} | {err(r['error'])} | {bc.fmt(r['cost_per_s'], '.3g')} | {r['steps']} | {r['rhs']} |")
+        ce = e["exprk_cost_at_1e-6"]["cost"]
+        base = next((r for r in e["runs"] if r["tree"] == "baseline" and r["ok"]), None)
+        this = next((r for r in e["runs"] if r["tree"] == "this" and r["method"] == "dop853" and r["ok"]), None)
+        L += ["", f"exprk's cost at error 1e-6 (Pareto front): {bc.fmt(ce, '.3g')} s/s ({e['exprk_cost_at_1e-6']['kind']})."]
+        if ce and base:
+            L.append(f"Baseline DOP853 at its defaults / exprk at 1e-6: **{base['cost_per_s'] / ce:.3g}** (target ≥ 100).")
+        if ce and this:
+            L.append(f"This tree's DOP853 at its defaults / exprk at 1e-6: **{this['cost_per_s'] / ce:.3g}**.")
+        peer = doc.get("c", {}).get("peer")
+        if ce and peer:
+            L.append(f"SciPy peer of (c) (DOP853, rtol 1e-8) / exprk at 1e-6: **{peer['cost_per_s'] / ce:.3g}** (target > 1).")
+        if e.get("runs_eq"):
+            L += ["", "The same scene from the membrane's balance (`initial.membrane = \"equilibrium\"`: no in-plane ringing), errors "
+                      "against DOP853 at rtol 1e-12 from that start:", "",
+                  "| method | rtol | error | cost (s/s) | steps | rhs |", "|---|---|---|---|---|---|"]
+            for r in e["runs_eq"]:
+                rt = f"{r['rtol']:g}" if r["rtol"] is not None else "default (1e-8)"
+                L.append(f"| {r['method']} | {rt} | {err(r['error'])} | {bc.fmt(r['cost_per_s'], '.3g')} | {r['steps']} | {r['rhs']} |")
+        L += ["", f"One 1 ms fmi2DoStep at the level full from C (scripts/dostep_loop.c, the paper's spin-up inputs, q_start[1] = 0.1 h; "
+                  f"the first doStep alone, the next {e['dostep_steps'] - 1} as the difference of a {e['dostep_steps']}-step and a 1-step run, "
+                  "medians of the repeats; target ≤ 10 ms):", "", "| FMU | first doStep (ms) | later doSteps (ms each) |", "|---|---|---|"]
+        for k, v in e["dostep_s"].items():
+            L.append(f"| {k} | {e['dostep_first_s'][k] * 1e3:.2f} | {v * 1e3:.2f} |")
+        L.append("")
+    elif "error" in e:
+        L += ["## (e) level full, exprk", "", "failed: " + e["error"], ""]
     d = doc.get("d", {})
     if "rows" in d:
         L += [f"## (d) level nonlinear against the transverse mode count n = k² (SSSS, constant speed ω₁/3, every mode at 1e-3 h, "
@@ -360,12 +469,15 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=float, default=1800.0)
     ap.add_argument("--kmax", type=int, default=6, help="largest transverse grid k × k of part (d)")
     ap.add_argument("--scaling-t-end", type=float, default=0.05)
+    ap.add_argument("--exprk-t-end", type=float, default=0.02, help="window of part (e)")
+    ap.add_argument("--full-steps", type=int, default=30, help="1 ms doSteps per FMU in part (e)")
     ap.add_argument("--quick", action="store_true", help="t_end 0.2 s, three tolerances, 500 doSteps, one repeat, k ≤ 4")
     ap.add_argument("--out-dir", default=str(ROOT / "docs" / "bench"))
-    ap.add_argument("--only", default="abcd", help="parts to run (e.g. 'b'); the others are kept from --out-dir/nonlinear.json")
+    ap.add_argument("--only", default="abcde", help="parts to run (e.g. 'b'); the others are kept from --out-dir/nonlinear.json")
     args = ap.parse_args(argv)
     if args.quick:
         args.t_end, args.steps, args.repeats, args.full_t_end, args.kmax = 0.2, 500, 1, 0.002, 4
+        args.exprk_t_end, args.full_steps = 0.005, 5
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
 
@@ -376,7 +488,7 @@ def main(argv=None) -> int:
     cache.mkdir(parents=True, exist_ok=True)
     header = bc.machine_header("bench_nonlinear.py", sys.argv[1:] if argv is None else argv)
     bins = {"this": bc.plate_bin(), "baseline": build_baseline(args.baseline, cache, log)}
-    parts = {"a": part_a, "b": part_b, "c": part_c, "d": part_d}
+    parts = {"a": part_a, "b": part_b, "c": part_c, "d": part_d, "e": part_e}
     doc = {"header": header, "baseline": args.baseline}
     if set(args.only) != set(parts) and (out / "nonlinear.json").exists():
         old = json.loads((out / "nonlinear.json").read_text())
