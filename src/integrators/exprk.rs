@@ -1,8 +1,9 @@
 //! Exponential Runge–Kutta integrator for second-order systems
-//! `M q̈ + K q = F(t, q, q̇)`, y = [q; q̇], with M and K constant, symmetric
-//! and positive definite ([`OdeSystem::second_order`]): the plate at the
-//! level full, whose in-plane modes (2e5–1e6 rad/s) bound every explicit
-//! method's step while everything they do is driven by the slow
+//! `M q̈ + K q = F(t, q, q̇)`, y = [q; q̇], with M and K constant and
+//! symmetric, M positive definite, K positive semi-definite
+//! ([`OdeSystem::second_order`]): the plate at the level full, whose
+//! in-plane modes (up to 3.6e5 rad/s on the paper plate) bound every
+//! explicit method's step while everything they do is driven by the slow
 //! transverse motion.
 //!
 //! **Split.** In the modes of (K, M) (computed once: ΦᵀMΦ = I,
@@ -10,15 +11,17 @@
 //! driven by the remainder, `η̈_i + ω_i² η_i = g_i`, `g = Φᵀ F`,
 //! F = M q̈ + K q ([`OdeSystem::second_order_force`], computed without the
 //! stiffness): the hub's centrifugal, Euler and Coriolis terms, the von
-//! Kármán forces, damping. The oscillators are propagated exactly, so the step is
-//! not bounded by the stiff periods; only g is approximated.
+//! Kármán forces, damping. The oscillators are propagated exactly, so the
+//! step is not bounded by the stiff periods; only g is approximated.
 //!
 //! **φ-functions of an oscillator.** For z = (η_i, η̇_i) the linear part is
 //! `Z = h [[0, 1], [−ω², 0]]` with Z² = −θ² I, θ = ωh, so every function
 //! of it is `f(Z) = α I + β Z` with `α = Re f(iθ)`, `β = Im f(iθ)/θ`
 //! (`β = f′(0)` at θ = 0). The φ_k(iθ) come from their series for θ < 1,
 //! else from φ_0 = e^{iθ} and φ_{k+1} = (φ_k − 1/k!)/z. A step length's
-//! coefficients cost O(n); they are computed whenever h changes.
+//! coefficients cost O(n); step lengths are quantized (16 per octave,
+//! lengthened only by 25 % or more) and the coefficients of the last two
+//! kept, so a run of steps shares them.
 //!
 //! **Method.** The five-stage exponential Runge–Kutta method of stiff
 //! order four of Hochbruck & Ostermann (SIAM J. Numer. Anal. 43, 2005,
@@ -68,9 +71,9 @@
 //!
 //! **Cost.** A step: five evaluations of F (stages 2–5, G6; six on a
 //! call's first step), three products with Φ or Φᵀ per evaluation and up
-//! to six for the estimate. Φ is block diagonal ([`Modal`]), so a product costs
-//! Σ n_b², not n² (the paper plate at the level full: 9 + 4 · 50²). The first call after
-//! construction or `reset` computes the modes (a Cholesky factor and a
+//! to six for the estimate. Φ is block diagonal ([`Modal`]), so a product
+//! costs Σ n_b², not n² (the paper plate at the level full: 9 + 4 · 50²).
+//! The first call after construction or `reset` computes the modes (a Cholesky factor and a
 //! symmetric eigen-decomposition, O(n³)); nothing is allocated after it.
 //!
 //! Co-simulation behaviour as [`super::ExplicitRk`]: the last step of a
@@ -274,9 +277,10 @@ impl Modal {
     }
 }
 
-/// The last accepted step, for dense output (modal vectors).
+/// Start and length of the step whose flow the observations inside it
+/// are taken from (its modal start state is kept in `ex`, `ev`, its
+/// remainder's cubic in `cubic`).
 struct DenseStep {
-    valid: bool,
     t0: f64,
     h: f64,
 }
@@ -373,7 +377,7 @@ impl ExpRk {
             f: z(),
             ynew: vec![0.0; dim],
             err: vec![0.0; dim],
-            dense: DenseStep { valid: false, t0: 0.0, h: 0.0 },
+            dense: DenseStep { t0: 0.0, h: 0.0 },
             prev_h: 0.0,
             prev_g: z(),
             prev2_h: 0.0,
@@ -661,7 +665,7 @@ impl ExpRk {
             a2[i] = 8.0 * big_b - big_a;
             a3[i] = 2.0 * big_a - 8.0 * big_b;
         }
-        self.dense = DenseStep { valid: true, t0, h };
+        self.dense = DenseStep { t0, h };
     }
 
     /// y(t) into `out` from the last accepted step's flow, started at its
@@ -714,7 +718,6 @@ impl ExpRk {
         mut obs: Observer<'_>,
     ) -> Result<(), IntegrationError> {
         self.load(sys)?;
-        self.dense.valid = false;
         // the inputs may have changed since the last call: G1 afresh, no
         // history of the remainder
         self.start(sys)?;
@@ -805,7 +808,6 @@ impl ExpRk {
         if r.is_err() {
             self.state.rollback();
             self.err_old = e0;
-            self.dense.valid = false;
         }
         r
     }
@@ -824,7 +826,6 @@ impl Integrator for ExpRk {
         }
         self.state.reset(t0, y0);
         self.err_old = ERR_OLD_MIN;
-        self.dense.valid = false;
         self.loaded = false;
     }
 
@@ -852,7 +853,6 @@ impl Integrator for ExpRk {
         }
         self.state.restore_step(&s.step);
         self.err_old = s.err_old;
-        self.dense.valid = false;
         Ok(())
     }
 }
