@@ -562,6 +562,47 @@ def case_full_long_steps(ctx):
     )
 
 
+def case_full_exprk(ctx):
+    """The paper plate at level full (209 coordinates) through 1 ms doSteps of the spin-up with the exponential
+    Runge-Kutta method at rtol 1e-4, released with the membrane out of balance (it rings up to 3.6e5 rad/s),
+    against the DOP853 FMU at its defaults."""
+    t0 = time.perf_counter()
+    n = 20 if ctx.quick else 200
+    h = 1e-3
+    q0 = 0.1 * 0.02
+    cfgs = {"exprk": {"level": "full", "solver": {"method": "exprk", "rtol": 1e-4}}, "dop853": {"level": "full"}}
+    res, statuses, walls = {}, [], {}
+    for label, cfg in cfgs.items():
+        fmu = ctx.fmu(cfg)
+        ws = []
+        w0 = time.perf_counter()
+        with Instance(fmu, label) as inst:
+            _init(inst, {"q_start[1]": q0})
+            vr = inst.vr
+            for k in range(n):
+                t = k * h
+                inst.slave.setReal([vr["omega"], vr["omega_dot"]], list(_spinup(t)))
+                statuses.append(status_of(lambda: inst.slave.doStep(t, h)))
+                ws.append(inst.slave.getReal([vr["w_probe"], vr["tau_hub"]]))
+        walls[label] = time.perf_counter() - w0
+        res[label] = np.array(ws)
+    a, b = res["exprk"], res["dop853"]
+    dw = float(np.max(np.abs(a[:, 0] - b[:, 0])) / np.max(np.abs(b[:, 0])))
+    dt = float(np.max(np.abs(a[:, 1] - b[:, 1])) / np.max(np.abs(b[:, 1])))
+    ok = all(s == OK for s in statuses) and bool(np.all(np.isfinite(a))) and dw < 1e-5 and dt < 1e-4
+    return dict(
+        name="full_exprk", title="Level full, exponential Runge–Kutta through 1 ms doSteps, membrane ringing",
+        what=f'{json.dumps(cfgs["exprk"])} (209 coordinates) against {json.dumps(cfgs["dop853"])}; q[1](0) = {q0} m, '
+             f"the paper's spin-up inputs, {n} doSteps of {h} s",
+        criterion="every doStep fmi2OK, outputs finite, w_probe within 1e-5 and tau_hub within 1e-4 of their peaks "
+                  "of the DOP853 run",
+        figure=f"max |Δw_probe| / peak = {dw:.1e}, max |Δtau_hub| / peak = {dt:.1e}; wall {walls['exprk']:.2f} s "
+               f"against {walls['dop853']:.2f} s",
+        passed=bool(ok), wall_s=time.perf_counter() - t0, log=[],
+        data=dict(n=n, rel_diff_w=dw, rel_diff_tau=dt, wall=walls), plot=None,
+    )
+
+
 # --------------------------------------------------------------------------- rough inputs
 
 def _rough_profiles(nk: int):
@@ -1033,6 +1074,7 @@ CASES = {
     "cfff_thin_spun": (case_cfff_thin_spun, True),
     "jacobi_large_amplitude": (case_jacobi_large_amplitude, True),
     "full_long_steps": (case_full_long_steps, True),
+    "full_exprk": (case_full_exprk, True),
     "rough_inputs": (case_rough_inputs, True),
     "step_independence": (case_step_independence, True),
     "resonance": (case_resonance, True),

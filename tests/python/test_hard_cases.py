@@ -68,6 +68,13 @@ def test_thin_cantilever_frequency_after_spin_up(ctx):
     assert r["passed"]
 
 
+def test_full_level_exprk_follows_dop853_through_do_steps(ctx):
+    r = hc.case_full_exprk(ctx)
+    d = _show(r)
+    assert d["rel_diff_w"] < 1e-5 and d["rel_diff_tau"] < 1e-4
+    assert r["passed"]
+
+
 def test_rough_inputs(ctx):
     r = hc.case_rough_inputs(ctx)
     d = _show(r)
