@@ -17,8 +17,9 @@
 //! **φ-functions of an oscillator.** For z = (η_i, η̇_i) the linear part is
 //! `Z = h [[0, 1], [−ω², 0]]` with Z² = −θ² I, θ = ωh, so every function
 //! of it is `f(Z) = α I + β Z` with `α = Re f(iθ)`, `β = Im f(iθ)/θ`
-//! (`β = f′(0)` at θ = 0). The φ_k(iθ) come from their series for θ < 1,
-//! else from φ_0 = e^{iθ} and φ_{k+1} = (φ_k − 1/k!)/z. A step length's
+//! (`β = f′(0)` at θ = 0). The φ_k(iθ) come from φ_5's series and
+//! φ_k = 1/k! + z φ_{k+1} for θ < 1, else from φ_0 = e^{iθ} and
+//! φ_{k+1} = (φ_k − 1/k!)/z. A step length's
 //! coefficients cost O(n); step lengths are quantized (16 per octave,
 //! lengthened only by 25 % or more) and the coefficients of the last two
 //! kept, so a run of steps shares them.
@@ -152,20 +153,23 @@ fn next_length(current: f64, proposal: f64) -> f64 {
     }
 }
 
-/// φ_0..φ_5 at z = iθ (θ ≥ 0).
+/// φ_0..φ_5 at z = iθ (θ ≥ 0): for θ < 1 φ_5 from its series and the
+/// others by φ_k = 1/k! + z φ_{k+1} (no cancellation), else from
+/// φ_0 = e^{iθ} and φ_{k+1} = (φ_k − 1/k!)/z.
 fn phis(theta: f64) -> [Complex<f64>; 6] {
     let z = Complex::new(0.0, theta);
     let mut p = [Complex::new(0.0, 0.0); 6];
     if theta < 1.0 {
-        for (k, pk) in p.iter_mut().enumerate() {
-            // Σ_j z^j / (j + k)!, 24 terms: the tail is below 1e-24
-            let mut term = Complex::new(1.0 / factorial(k), 0.0);
-            let mut s = term;
-            for j in 1..24 {
-                term = term * z / (j + k) as f64;
-                s += term;
-            }
-            *pk = s;
+        // Σ_j z^j / (j + 5)!, 20 terms: the tail is below 1e-24
+        let mut term = Complex::new(1.0 / factorial(5), 0.0);
+        let mut s = term;
+        for j in 1..20 {
+            term = term * z / (j + 5) as f64;
+            s += term;
+        }
+        p[5] = s;
+        for k in (0..5).rev() {
+            p[k] = z * p[k + 1] + 1.0 / factorial(k);
         }
     } else {
         p[0] = Complex::new(theta.cos(), theta.sin());
