@@ -61,6 +61,14 @@
 //! plate (the lowest in-plane modes). PI step control with the estimate
 //! taken as O(h⁴).
 //!
+//! **Resolved modes.** The modes of the coordinates the system does not
+//! mark [`OdeSystem::stepped_over`] (on the plate: all but the in-plane ones
+//! of the level full) keep θ ≤ 1: a remainder oscillating with a mode the
+//! step skips would be aliased in G1, G5, G6 and the estimate blind to it.
+//! At the level full this bound (1/13900 s on the paper plate) lies above
+//! the steps the estimate allows; at the other levels every mode is
+//! resolved, and `cexp`, not exprk, is the method that steps over them.
+//!
 //! **Limitation.** Where a ringing membrane's modes have θ ≲ 1 (a coarse
 //! in-plane basis, released out of balance), the estimate can miss part of
 //! the error of the oscillating remainder; `initial.membrane =
@@ -90,6 +98,9 @@ use super::state::{SavedErk, SavedIntegrator, StepState};
 use super::{IntegrationError, Integrator, Observations, OdeSystem, Tolerances};
 use crate::sparsity::components;
 use nalgebra::{Complex, DMatrix};
+
+/// The largest ωh of a resolved mode ([`OdeSystem::stepped_over`]).
+const THETA_RESOLVED: f64 = 1.0;
 
 /// h / (difference-quotient step) of the derivative hG′(t) (a power of two).
 const DQ_RATIO: f64 = 1024.0;
@@ -220,11 +231,14 @@ struct Block {
 impl Modal {
     /// None if M is not positive definite, K not positive semi-definite,
     /// or a value is not finite.
-    /// With the largest block's length (the products' scratch).
-    fn new(m: &DMatrix<f64>, k: &DMatrix<f64>) -> Option<(Modal, usize)> {
+    /// With the largest block's length (the products' scratch) and the
+    /// highest frequency of the blocks that hold a coordinate not
+    /// `stepped_over` (rad/s; 0 if none).
+    fn new(m: &DMatrix<f64>, k: &DMatrix<f64>, stepped_over: &dyn Fn(usize) -> bool) -> Option<(Modal, usize, f64)> {
         let ms = (m + m.transpose()) * 0.5;
         let ks = (k + k.transpose()) * 0.5;
         let (mut omega, mut blocks) = (Vec::new(), Vec::new());
+        let mut omega_resolved: f64 = 0.0;
         for idx in components(&[&ms, &ks]) {
             let mb = ms.select_rows(&idx).select_columns(&idx);
             let kb = ks.select_rows(&idx).select_columns(&idx);
@@ -246,6 +260,9 @@ impl Modal {
                 }
                 omega.push(lam.max(0.0).sqrt());
             }
+            if idx.iter().any(|&i| !stepped_over(i)) {
+                omega_resolved = omega[off..].iter().fold(omega_resolved, |a, &w| a.max(w));
+            }
             let v = eig.eigenvectors.select_columns(&order);
             let phi = l.transpose().solve_upper_triangular(&v)?;
             let phit = phi.transpose();
@@ -253,7 +270,7 @@ impl Modal {
         }
         let finite = omega.iter().all(|w| w.is_finite()) && blocks.iter().all(|b| b.phi.iter().all(|v| v.is_finite()));
         let len = blocks.iter().map(|b| b.idx.len()).max().unwrap_or(0);
-        finite.then_some((Modal { omega, blocks }, len))
+        finite.then_some((Modal { omega, blocks }, len, omega_resolved))
     }
 
     /// q = Φ η (`tmp` of the largest block's length).
@@ -300,6 +317,8 @@ pub struct ExpRk {
     omega2: Vec<f64>,
     /// Scratch of the products with Φ.
     tmp: Vec<f64>,
+    /// The longest step: ωh ≤ [`THETA_RESOLVED`] for every resolved mode.
+    h_cap: f64,
     /// Step length of `coef` (0: none), and the previous length's.
     coef_h: f64,
     coef: Vec<[[f64; 2]; NF]>,
@@ -361,6 +380,7 @@ impl ExpRk {
             loaded: false,
             modal: Modal { omega: Vec::new(), blocks: Vec::new() },
             tmp: Vec::new(),
+            h_cap: f64::INFINITY,
             omega2: Vec::new(),
             coef_h: 0.0,
             coef: vec![[[0.0; 2]; NF]; n],
@@ -411,9 +431,11 @@ impl ExpRk {
         if m.shape() != (n, n) || k.shape() != (n, n) {
             return bad("M and K must be n × n with dim = 2n");
         }
-        let Some((modal, len)) = Modal::new(m, k) else {
+        let stepped: Vec<bool> = (0..n).map(|i| sys.stepped_over(i)).collect();
+        let Some((modal, len, w_res)) = Modal::new(m, k, &|i| stepped[i]) else {
             return bad("M must be symmetric positive definite and K positive semi-definite, with finite values");
         };
+        self.h_cap = if w_res > 0.0 { quantized(THETA_RESOLVED / w_res) } else { f64::INFINITY };
         self.omega2 = modal.omega.iter().map(|w| w * w).collect();
         self.modal = modal;
         self.tmp = vec![0.0; len];
@@ -730,8 +752,9 @@ impl ExpRk {
         if self.state.h == 0.0 {
             // one radian of the slowest oscillator, or the whole interval
             let w0 = self.modal.omega.iter().copied().find(|&w| w > 0.0).unwrap_or(1.0);
-            self.state.h = quantized(1.0 / w0).min(t_end - self.state.t);
+            self.state.h = quantized(1.0 / w0).min(self.h_cap).min(t_end - self.state.t);
         }
+        self.state.h = self.state.h.min(self.h_cap);
         let mut rejected = false;
         let mut n_steps = 0u64;
         loop {
@@ -750,6 +773,7 @@ impl ExpRk {
                     self.state.h = next_length(h, h_new);
                     self.err_old = err.max(ERR_OLD_MIN);
                 }
+                self.state.h = self.state.h.min(self.h_cap);
                 let t0 = self.state.t;
                 let observe_inside = obs.as_ref().is_some_and(|(g, _)| g.peek().is_some_and(|tk| tk < t_new));
                 if observe_inside {
@@ -874,6 +898,11 @@ mod tests {
     struct StiffPair {
         m: DMatrix<f64>,
         k: DMatrix<f64>,
+        /// The stiff coordinate's mode may be stepped over.
+        step_over: bool,
+        /// f_2 = c2 q1² (N): with c2 = −K_22/4 the stiff coordinate's
+        /// quasi-static value is −¼ q1².
+        c2: f64,
     }
 
     impl StiffPair {
@@ -881,11 +910,19 @@ mod tests {
             StiffPair {
                 m: DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 2.0]),
                 k: DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 2e6]),
+                step_over: true,
+                c2: -5e5,
             }
         }
-        fn force(t: f64, y: &[f64], f: &mut [f64]) {
+
+        /// The same with the stiff mode at ω rad/s.
+        fn with_stiff_frequency(w: f64) -> Self {
+            let k22 = 2.0 * w * w;
+            StiffPair { k: DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, k22]), c2: -0.25 * k22, ..Self::new() }
+        }
+        fn force(&self, t: f64, y: &[f64], f: &mut [f64]) {
             f[0] = t.cos() - 0.5 * y[0].powi(3) - 0.1 * y[1] - 0.01 * y[2];
-            f[1] = -5e5 * y[0] * y[0];
+            f[1] = self.c2 * y[0] * y[0];
         }
     }
 
@@ -895,17 +932,20 @@ mod tests {
         }
         fn rhs(&mut self, t: f64, y: &[f64], d: &mut [f64]) {
             let mut f = [0.0; 2];
-            Self::force(t, y, &mut f);
+            self.force(t, y, &mut f);
             d[0] = y[2];
             d[1] = y[3];
-            d[2] = (f[0] - y[0]) / 1.0;
-            d[3] = (f[1] - 2e6 * y[1]) / 2.0;
+            d[2] = f[0] - y[0];
+            d[3] = (f[1] - self.k[(1, 1)] * y[1]) / 2.0;
         }
         fn second_order(&self) -> Option<(&DMatrix<f64>, &DMatrix<f64>)> {
             Some((&self.m, &self.k))
         }
         fn second_order_force(&mut self, t: f64, y: &[f64], f: &mut [f64]) {
-            Self::force(t, y, f);
+            self.force(t, y, f);
+        }
+        fn stepped_over(&self, i: usize) -> bool {
+            self.step_over && i == 1
         }
     }
 
@@ -937,6 +977,24 @@ mod tests {
         assert!(rel_err(&y, &yref) < 1e-6, "{y:?} vs {yref:?}");
         assert_eq!(ex.frequencies().len(), 2);
         assert!((ex.frequencies()[0] - 1.0).abs() < 1e-12 && (ex.frequencies()[1] - 1000.0).abs() < 1e-9);
+    }
+
+    /// A mode not stepped over is resolved: ωh ≤ 1 for a 1e5 rad/s mode
+    /// (1e5 steps over 1 s or more); stepped over, the step follows the slow
+    /// mode and the remainder only, and the result is the same.
+    #[test]
+    fn resolved_modes_bound_the_step() {
+        let tol = Tolerances { rtol: 1e-8, atol: 1e-12 };
+        let run = |step_over: bool| {
+            let mut ex = ExpRk::new(4, tol);
+            ex.reset(0.0, &Y0);
+            ex.advance(&mut StiffPair { step_over, ..StiffPair::with_stiff_frequency(1e5) }, 1.0, 10_000_000).unwrap();
+            (ex.stats().steps_accepted, ex.y().to_vec())
+        };
+        let ((resolved, y_r), (over, y_o)) = (run(false), run(true));
+        assert!(resolved >= 100_000, "{resolved} steps");
+        assert!(over * 10 < resolved, "stepped over: {over} steps, resolved: {resolved}");
+        assert!(rel_err(&y_o, &y_r) < 1e-6, "{y_o:?} vs {y_r:?}");
     }
 
     #[test]

@@ -86,6 +86,15 @@ pub trait OdeSystem {
     /// `F(t, q, q̇) = M q̈ + K q` at (t, y) into `f` (n entries). Default:
     /// nothing written.
     fn second_order_force(&mut self, _t: f64, _y: &[f64], _f: &mut [f64]) {}
+    /// For [`OdeSystem::second_order`] systems: whether the modes of
+    /// coordinate i may be stepped over (stiff, and driven only by slower
+    /// motion: the plate's in-plane coordinates at the level full). The
+    /// others' modes are resolved by the step (ωh ≤ 1), where a remainder
+    /// oscillating with them is what the error estimate can see. Default:
+    /// every mode resolved.
+    fn stepped_over(&self, _i: usize) -> bool {
+        false
+    }
 
     /// Jacobian `∂f/∂y` at `(t, y)` into `jac` (dim × dim, column-major),
     /// for implicit integrators ([`Radau5`]). `f0 = f(t, y)` is already

@@ -780,8 +780,9 @@ impl Plate {
     /// J = K_mm + ω² C_mm + ω̇ E_mm (N/m), so q_m* = J⁻¹ f_m0 (m); its rate
     /// q̇_m* = J⁻¹ (ḟ_m0 − J̇ q_m*) follows q̇3 and d(ω²)/dt = 2ωω̇ (central
     /// differences, exact for f_m0 quadratic in q3 and linear in ω²; the
-    /// ω̈ terms are dropped). Otherwise nothing changes. False if J is
-    /// singular (the state is then left alone).
+    /// terms in ω̈ and q̈3, through ω̇ and the Coriolis force of q̇3, are
+    /// dropped). Otherwise nothing changes. False if J is singular or the
+    /// balance not finite (the state is then left alone).
     pub fn membrane_at_equilibrium(&self, q: &mut [f64], qd: &mut [f64], omega: f64, omega_dot: f64) -> bool {
         if self.level != Level::Full || self.cfg.initial.membrane != crate::config::Membrane::Equilibrium {
             return true;
@@ -805,19 +806,22 @@ impl Plate {
         let (q3, qd3) = (q[..n3].to_vec(), qd[..n3].to_vec());
         let f0 = f_m0(&q3, &qd3, w2);
         let Some(qm) = lu.solve(&f0) else { return false };
-        // ḟ_m0 along (q̇3, 2ωω̇) by central differences of unit size in the
-        // direction's own scale
+        // ḟ_m0 along (q̇3, 2ωω̇) by central differences of step 1e-3 times
+        // that direction (exact: f_m0 is quadratic in q3, linear in ω²)
         let eps = 1e-3;
         let (qp, qm_): (Vec<f64>, Vec<f64>) = q3.iter().zip(&qd3).map(|(a, b)| (a + eps * b, a - eps * b)).unzip();
         let dw2 = 2.0 * omega * omega_dot;
         let fdot = (f_m0(&qp, &qd3, w2 + eps * dw2) - f_m0(&qm_, &qd3, w2 - eps * dw2)) / (2.0 * eps);
         let jdot_q = &cmm * (&qm * dw2);
         let Some(qdm) = lu.solve(&(fdot - jdot_q)) else { return false };
+        if !qm.iter().chain(qdm.iter()).all(|v| v.is_finite()) {
+            return false;
+        }
         for i in 0..nm {
             q[n3 + i] += qm[i];
             qd[n3 + i] += qdm[i];
         }
-        q.iter().chain(qd.iter()).all(|v| v.is_finite())
+        true
     }
 
     /// (M, K) of the dynamic coordinates, for the second-order form

@@ -49,6 +49,9 @@ impl OdeSystem for PlateSystem<'_> {
     fn second_order(&self) -> Option<(&DMatrix<f64>, &DMatrix<f64>)> {
         (self.plate.nd > 0).then(|| self.plate.second_order())
     }
+    fn stepped_over(&self, i: usize) -> bool {
+        self.plate.level == crate::config::Level::Full && i >= self.plate.asm.n3
+    }
     fn second_order_force(&mut self, t: f64, y: &[f64], f: &mut [f64]) {
         let nd = self.plate.nd;
         let (omega, omega_dot) = (self.hub)(t);
