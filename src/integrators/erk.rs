@@ -20,7 +20,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use super::rk_common::{eval, initial_step, on_grid, report_step, step_too_small, Controller, Observer, ERR_OLD_MIN};
-use super::state::{SavedErk, SavedIntegrator, StepState};
+use super::state::{guarded_call, Rollback, SavedErk, SavedIntegrator, StepState};
 use super::{IntegrationError, Integrator, Observations, OdeSystem, Tolerances};
 use std::marker::PhantomData;
 use std::ops::Range;
@@ -335,18 +335,23 @@ impl<M: RkTableau> ExplicitRk<M> {
         max_steps: u64,
         obs: Observer<'_>,
     ) -> Result<(), IntegrationError> {
-        if !self.state.check_call(sys, t_end)? {
-            return Ok(());
-        }
-        let e0 = self.err_old;
-        self.state.checkpoint();
-        let r = self.run(sys, t_end, max_steps, obs);
-        if r.is_err() {
-            self.state.rollback();
-            self.err_old = e0;
-            self.dense_valid = false;
-        }
-        r
+        guarded_call(self, sys, t_end, |it, sys| it.run(sys, t_end, max_steps, obs))
+    }
+}
+
+#[allow(private_bounds)]
+impl<M: RkTableau> Rollback for ExplicitRk<M> {
+    /// The PI controller's memory.
+    type Own = f64;
+    fn step_state(&mut self) -> &mut StepState {
+        &mut self.state
+    }
+    fn save_own(&mut self) -> f64 {
+        self.err_old
+    }
+    fn restore_own(&mut self, err_old: f64) {
+        self.err_old = err_old;
+        self.dense_valid = false;
     }
 }
 

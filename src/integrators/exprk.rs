@@ -94,7 +94,7 @@
 
 use super::dense;
 use super::rk_common::{on_grid, report_step, step_too_small, wrms_norm, Controller, Observer, ERR_OLD_MIN};
-use super::state::{SavedErk, SavedIntegrator, StepState};
+use super::state::{guarded_call, Rollback, SavedErk, SavedIntegrator, StepState};
 use super::{IntegrationError, Integrator, Observations, OdeSystem, Tolerances};
 use crate::sparsity::components;
 use nalgebra::{Complex, DMatrix};
@@ -827,17 +827,22 @@ impl ExpRk {
         max_steps: u64,
         obs: Observer<'_>,
     ) -> Result<(), IntegrationError> {
-        if !self.state.check_call(sys, t_end)? {
-            return Ok(());
-        }
-        let e0 = self.err_old;
-        self.state.checkpoint();
-        let r = self.run(sys, t_end, max_steps, obs);
-        if r.is_err() {
-            self.state.rollback();
-            self.err_old = e0;
-        }
-        r
+        guarded_call(self, sys, t_end, |it, sys| it.run(sys, t_end, max_steps, obs))
+    }
+}
+
+/// A failed call puts back the PI controller's memory (the modal state and
+/// the remainder's history are rebuilt from y at the next call's start).
+impl Rollback for ExpRk {
+    type Own = f64;
+    fn step_state(&mut self) -> &mut StepState {
+        &mut self.state
+    }
+    fn save_own(&mut self) -> f64 {
+        self.err_old
+    }
+    fn restore_own(&mut self, err_old: f64) {
+        self.err_old = err_old;
     }
 }
 

@@ -72,7 +72,7 @@ use nalgebra::{Complex, DMatrix, Matrix3, Vector3};
 
 use super::dense_lu::DenseLu;
 use super::rk_common::{all_finite, eval, initial_step, on_grid, report_step, step_too_small, Observer};
-use super::state::{SavedIntegrator, SavedRadau5, StepState};
+use super::state::{guarded_call, Rollback, SavedIntegrator, SavedRadau5, StepState};
 use super::{IntegrationError, Integrator, Observations, OdeSystem, Tolerances};
 
 /// Maximum number of Newton iterations per step (RADAU5's NIT).
@@ -230,7 +230,7 @@ fn newton_tol(tol: &Tolerances) -> f64 {
 
 /// History carried from step to step (and call to call); saved.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct History {
+pub(crate) struct History {
     /// Newton convergence-rate memory `θ/(1−θ)` (RADAU5's FACCON).
     faccon: f64,
     /// Step size and error of the last accepted step (Gustafsson).
@@ -743,30 +743,35 @@ impl Radau5 {
         max_steps: u64,
         obs: Observer<'_>,
     ) -> Result<(), IntegrationError> {
-        if !self.state.check_call(sys, t_end)? {
-            return Ok(());
-        }
-        let hist0 = self.hist;
-        self.state.checkpoint();
+        guarded_call(self, sys, t_end, |it, sys| it.run(sys, t_end, max_steps, obs))
+    }
+}
+
+/// A failed call puts back the step history, the collocation polynomial
+/// and the Jacobian (backed up when the call first recomputes it), and
+/// drops the LU factors and the dense output.
+impl Rollback for Radau5 {
+    type Own = History;
+    fn step_state(&mut self) -> &mut StepState {
+        &mut self.state
+    }
+    fn save_own(&mut self) -> History {
         for (b, c) in self.cont_backup.iter_mut().zip(&self.cont) {
             b.copy_from_slice(c);
         }
         self.jac_backed_up = false;
-        let r = self.run(sys, t_end, max_steps, obs);
-        if r.is_err() {
-            self.state.rollback();
-            self.hist = hist0;
-            for (c, b) in self.cont.iter_mut().zip(&self.cont_backup) {
-                c.copy_from_slice(b);
-            }
-            if self.jac_backed_up {
-                self.jac.copy_from(&self.jac_backup);
-            }
-            self.lu_stale = true;
-            self.dense_valid = false;
+        self.hist
+    }
+    fn restore_own(&mut self, hist: History) {
+        self.hist = hist;
+        for (c, b) in self.cont.iter_mut().zip(&self.cont_backup) {
+            c.copy_from_slice(b);
         }
-        self.jac_backed_up = false;
-        r
+        if self.jac_backed_up {
+            self.jac.copy_from(&self.jac_backup);
+        }
+        self.lu_stale = true;
+        self.dense_valid = false;
     }
 }
 

@@ -144,6 +144,42 @@ impl StepState {
     }
 }
 
+/// An adaptive integrator's part of a call's rollback: what it keeps beyond
+/// [`StepState`] that a failed call must put back ([`guarded_call`]).
+pub(crate) trait Rollback {
+    /// The method's own state as a call starts.
+    type Own;
+    fn step_state(&mut self) -> &mut StepState;
+    /// Remember the method's own state (a call starts).
+    fn save_own(&mut self) -> Self::Own;
+    /// Put it back (the call failed; [`StepState`] is rolled back already).
+    fn restore_own(&mut self, own: Self::Own);
+}
+
+/// The frame of every call of the adaptive integrators: the argument
+/// checks of [`StepState::check_call`] (nothing to do when t_end is t),
+/// a checkpoint, `run`, and on its error the rollback of the common state
+/// and of the method's own ([`Rollback`]), so that a failed call leaves
+/// the integrator as it was.
+pub(crate) fn guarded_call<I: Rollback>(
+    it: &mut I,
+    sys: &mut dyn OdeSystem,
+    t_end: f64,
+    run: impl FnOnce(&mut I, &mut dyn OdeSystem) -> Result<(), IntegrationError>,
+) -> Result<(), IntegrationError> {
+    if !it.step_state().check_call(sys, t_end)? {
+        return Ok(());
+    }
+    let own = it.save_own();
+    it.step_state().checkpoint();
+    let r = run(it, sys);
+    if r.is_err() {
+        it.step_state().rollback();
+        it.restore_own(own);
+    }
+    r
+}
+
 /// The one limit of every counter in a saved state (integrator counters,
 /// step and rebuild counts, the drive's evaluation count): 2^53. Every
 /// integer up to it is exact as an f64, and sums of a few such counters
