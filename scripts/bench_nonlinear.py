@@ -111,6 +111,17 @@ def with_rtol(cfg: dict, rtol: float | None, atol: float | None = None) -> dict:
     return c
 
 
+def accuracy_run(args, exe: Path, cfg: dict, scene: dict, ref: dict, where: Path, columns: str | None = None, **labels) -> dict:
+    """`plate simulate --outputs COLUMNS` (default w_probe) of `cfg` with binary `exe` (medians of the repeats): a row with `labels`, the error of w_probe
+    against `ref` (max |w − w_ref| / max |w_ref| at the output points), the cost per simulated second, steps and rhs."""
+    with Binary(exe):
+        r = bc.measure(lambda: bc.run_plate(cfg, scene, where, args.timeout, *([columns] if columns else [])), args.repeats, 20.0)
+    ok = bool(r.get("ok"))
+    e = bc.rel_err(ref["data"]["t"], ref["data"]["w_probe"], r["data"]["t"], r["data"]["w_probe"]) if ok else None
+    return {**labels, "ok": ok, "error": e, "cost_per_s": r["run_s"] / scene["t_end"] if ok else None,
+            "steps": r.get("steps"), "rhs": r.get("nfev")}
+
+
 def part_a(args, bins: dict, work: Path, log) -> dict:
     cfg = {"level": "nonlinear", "initial": {"q": [0.1 * H] + [0.0] * 8}}
     scene = {**PAPER, "t_end": args.t_end, "dt_out": 1e-3}
@@ -124,12 +135,9 @@ def part_a(args, bins: dict, work: Path, log) -> dict:
     for rtol in rtols + [None]:
         for name, exe in bins.items():  # interleaved: load changes hit both alike
             for outputs in (["w_probe"] if rtol is not None else ["w_probe", "all"]):
-                with Binary(exe):
-                    r = bc.measure(lambda: bc.run_plate(with_rtol(cfg, rtol), scene, work / f"a_{name}_{rtol}_{outputs}", args.timeout, outputs),
-                                   args.repeats, 20.0)
-                e = bc.rel_err(ref["data"]["t"], ref["data"]["w_probe"], r["data"]["t"], r["data"]["w_probe"]) if r.get("ok") else None
-                row = {"tree": name, "rtol": rtol, "outputs": outputs, "ok": bool(r.get("ok")), "error": e,
-                       "cost_per_s": r["run_s"] / T if r.get("ok") else None, "steps": r.get("steps"), "rhs": r.get("nfev")}
+                row = accuracy_run(args, exe, with_rtol(cfg, rtol), scene, ref, work / f"a_{name}_{rtol}_{outputs}", outputs,
+                                   tree=name, rtol=rtol, outputs=outputs)
+                e = row["error"]
                 runs.append(row)
                 log(f"  (a) {name} rtol {rtol if rtol is not None else 'default'} --outputs {outputs}: error {bc.fmt(e, '.2e')}, "
                     f"{bc.fmt(row['cost_per_s'], '.3g')} s/s, {row['steps']} steps, {row['rhs']} rhs")
@@ -186,11 +194,8 @@ def part_e(args, bins: dict, work: Path, log) -> dict:
     for tree, method, rtol in cases:
         cfg = with_rtol(base, rtol)
         cfg["solver"]["method"] = method
-        with Binary(bins[tree]):
-            r = bc.measure(lambda: bc.run_plate(cfg, scene, work / f"e_{tree}_{method}_{rtol}", args.timeout), args.repeats, 20.0)
-        e = bc.rel_err(ref["data"]["t"], ref["data"]["w_probe"], r["data"]["t"], r["data"]["w_probe"]) if r.get("ok") else None
-        row = {"tree": tree, "method": method, "rtol": rtol, "ok": bool(r.get("ok")), "error": e,
-               "cost_per_s": r["run_s"] / T if r.get("ok") else None, "steps": r.get("steps"), "rhs": r.get("nfev")}
+        row = accuracy_run(args, bins[tree], cfg, scene, ref, work / f"e_{tree}_{method}_{rtol}", tree=tree, method=method, rtol=rtol)
+        e = row["error"]
         runs.append(row)
         log(f"  (e) {tree} {method} rtol {rtol if rtol is not None else 'default'}: error {bc.fmt(e, '.2e')}, "
             f"{bc.fmt(row['cost_per_s'], '.3g')} s/s, {row['steps']} steps, {row['rhs']} rhs")
@@ -205,11 +210,8 @@ def part_e(args, bins: dict, work: Path, log) -> dict:
         for method, rtol in [("dop853", None), ("exprk", 1e-4), ("exprk", 1e-6), ("exprk", None)]:
             cfg = with_rtol(eq, rtol)
             cfg["solver"]["method"] = method
-            with Binary(bins["this"]):
-                r = bc.measure(lambda: bc.run_plate(cfg, scene, work / f"e_eq_{method}_{rtol}", args.timeout), args.repeats, 20.0)
-            e = bc.rel_err(ref_eq["data"]["t"], ref_eq["data"]["w_probe"], r["data"]["t"], r["data"]["w_probe"]) if r.get("ok") else None
-            row = {"method": method, "rtol": rtol, "ok": bool(r.get("ok")), "error": e,
-                   "cost_per_s": r["run_s"] / T if r.get("ok") else None, "steps": r.get("steps"), "rhs": r.get("nfev")}
+            row = accuracy_run(args, bins["this"], cfg, scene, ref_eq, work / f"e_eq_{method}_{rtol}", method=method, rtol=rtol)
+            e = row["error"]
             runs_eq.append(row)
             log(f"  (e) membrane equilibrium, {method} rtol {rtol if rtol is not None else 'default'}: error {bc.fmt(e, '.2e')}, "
                 f"{bc.fmt(row['cost_per_s'], '.3g')} s/s, {row['steps']} steps")
