@@ -102,6 +102,11 @@ pub fn candidate_config(base: &Config, c: Candidate) -> Config {
     let qd = with(qd);
     cfg.initial.q = q;
     cfg.initial.qd = qd;
+    // the membrane's balanced start belongs to the level full; the other
+    // levels condense the membrane (or have none)
+    if c.level != Level::Full {
+        cfg.initial.membrane = crate::config::Membrane::Given;
+    }
     cfg
 }
 
@@ -301,6 +306,26 @@ mod tests {
         assert_eq!(&f.initial.q[..9], &base.initial.q[..]);
         assert!(f.initial.q[9..].iter().all(|&v| v == 0.0));
         assert!(candidate_config(&base, Candidate { level: Level::Rigid, transverse: [3, 3] }).initial.q.is_empty());
+    }
+
+    /// A full-level base started at the membrane's balance keeps it for the
+    /// full candidates and drops it for the others, so every candidate
+    /// configuration is valid.
+    #[test]
+    fn membrane_start_is_kept_only_at_the_full_level() {
+        let mut base = Config { level: Level::Full, ..Config::default() };
+        base.initial.membrane = crate::config::Membrane::Equilibrium;
+        base.validate().unwrap();
+        for level in [Level::Rigid, Level::Linear, Level::Stiffened, Level::Nonlinear, Level::Full] {
+            let c = candidate_config(&base, Candidate { level, transverse: [2, 2] });
+            c.validate().unwrap_or_else(|e| panic!("{level:?}: {e}"));
+            let want = if level == Level::Full {
+                crate::config::Membrane::Equilibrium
+            } else {
+                crate::config::Membrane::Given
+            };
+            assert_eq!(c.initial.membrane, want, "{level:?}");
+        }
     }
 
     #[test]
