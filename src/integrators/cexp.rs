@@ -724,6 +724,10 @@ impl Integrator for CachedExp {
         self.stopped_early = false;
         self.rebuilds = 0;
     }
+    /// The caches depend on (h, c^r) only: kept, with the step proposal.
+    fn set_y(&mut self, y: &[f64]) {
+        self.state.y.copy_from_slice(y);
+    }
     fn advance_to(
         &mut self,
         sys: &mut dyn OdeSystem,

@@ -373,6 +373,12 @@ impl<M: RkTableau> Integrator for ExplicitRk<M> {
         self.err_old = ERR_OLD_MIN;
         self.dense_valid = false;
     }
+    /// The stages are reused within a call only: the step proposal and the
+    /// controller's memory are kept; the dense output (of the old y) is not.
+    fn set_y(&mut self, y: &[f64]) {
+        self.state.y.copy_from_slice(y);
+        self.dense_valid = false;
+    }
 
     fn advance_to(
         &mut self,

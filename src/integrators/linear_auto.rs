@@ -279,6 +279,14 @@ impl Integrator for LinearAuto {
         self.switches = 0;
         self.mark_since();
     }
+    /// The active integrator's y (the other takes the state over at a switch).
+    fn set_y(&mut self, y: &[f64]) {
+        if self.on_dop {
+            self.dop.set_y(y);
+        } else {
+            self.cexp.set_y(y);
+        }
+    }
     /// Both integrators' tolerances.
     fn set_tolerances(&mut self, tol: Tolerances) {
         self.cexp.set_tolerances(tol);

@@ -212,6 +212,14 @@ pub trait Integrator {
     fn state_mut(&mut self) -> &mut StepState;
     /// Start afresh at `(t0, y0)`; forgets step size and history.
     fn reset(&mut self, t0: f64, y0: &[f64]);
+    /// Replace y at the current time by `y` (same length), as a map applied
+    /// between calls does (the split flow of the level averaged). Default:
+    /// [`Integrator::reset`] there, forgetting the step size and history;
+    /// the methods whose history does not depend on y keep it.
+    fn set_y(&mut self, y: &[f64]) {
+        let t = self.t();
+        self.reset(t, y);
+    }
     /// Current time and state.
     fn t(&self) -> f64 {
         self.state().t
