@@ -23,7 +23,7 @@ fn rhs(c: &mut Criterion) {
         let plate = Plate::new(&cfg);
         let mut s = plate.scratch();
         let hub = |t: f64| (3.0 + t, 1.0);
-        let mut sys = PlateSystem { plate: &plate, hub: &hub, scratch: &mut s, evaluations: 0 };
+        let mut sys = PlateSystem { plate: &plate, hub: &hub, scratch: &mut s, evaluations: 0, linear_part: false };
         let n = sys.dim();
         let y: Vec<f64> = (0..n).map(|i| 1e-3 / (1.0 + i as f64)).collect();
         let mut dy = vec![0.0; n];

@@ -36,6 +36,9 @@ pub enum Level {
     Rigid,
     Linear,
     Stiffened,
+    /// The stiffened level plus the averaged von Kármán terms
+    /// (docs/model.md §4.12): an amplitude-dependent frequency of each mode.
+    Averaged,
     Nonlinear,
     Full,
 }
@@ -60,8 +63,21 @@ impl Level {
             Level::Rigid => "rigid",
             Level::Linear => "linear",
             Level::Stiffened => "stiffened",
+            Level::Averaged => "averaged",
             Level::Nonlinear => "nonlinear",
             Level::Full => "full",
+        }
+    }
+}
+
+impl Level {
+    /// The level whose matrices, outputs and linear part a level is built
+    /// on: `averaged` is the stiffened level plus a correction of its
+    /// modal frequencies; every other level is its own.
+    pub fn base(self) -> Level {
+        match self {
+            Level::Averaged => Level::Stiffened,
+            l => l,
         }
     }
 }
@@ -497,7 +513,7 @@ impl Config {
         let [ix, iy] = self.inplane_modes();
         match self.level {
             Level::Rigid => 0,
-            Level::Linear | Level::Stiffened | Level::Nonlinear => self.n_transverse(),
+            Level::Linear | Level::Stiffened | Level::Averaged | Level::Nonlinear => self.n_transverse(),
             Level::Full => self.n_transverse() + 2 * ix * iy,
         }
     }
@@ -566,7 +582,7 @@ impl Config {
                 ));
             }
         }
-        let uses_inplane = matches!(self.level, Level::Stiffened | Level::Nonlinear | Level::Full);
+        let uses_inplane = matches!(self.level, Level::Stiffened | Level::Averaged | Level::Nonlinear | Level::Full);
         if self.modes.inplane.is_none() && uses_inplane {
             let d = self.inplane_modes();
             if d.iter().any(|&m| m > MAX_INPLANE_MODES) {
@@ -641,6 +657,12 @@ impl Config {
                     format!(
                         "value {j} is not allowed with hub.drive \"torque\": the rotor inertia must be a finite number in (0, 1e15] kg.m2"
                     ),
+                ));
+            }
+            if self.level == Level::Averaged {
+                return Err(err(
+                    "hub.drive",
+                    "value \"torque\" is not allowed with level \"averaged\": the averaged frequencies follow a prescribed hub motion; use hub.drive \"speed\", or the level stiffened or nonlinear".to_string(),
                 ));
             }
             if matches!(self.solver.method, Method::Magnus | Method::Cexp | Method::Exprk) {

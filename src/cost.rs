@@ -146,7 +146,7 @@ impl Sizes {
     /// [`Plate::with_quadrature`](crate::model::Plate::with_quadrature)).
     pub fn with_quadrature(cfg: &Config, factor: usize) -> Sizes {
         let sh = BasisShapes::new(cfg);
-        let level = cfg.level;
+        let level = cfg.level.base();
         let has_inplane = matches!(level, Level::Stiffened | Level::Nonlinear | Level::Full);
         let (nx, ny) = crate::model::assembly::point_counts(&sh, has_inplane, factor);
         let n3 = sh.w3.len();
@@ -154,7 +154,7 @@ impl Sizes {
         let nall = n3 + n1 + n2;
         let nd = match level {
             Level::Rigid => 0,
-            Level::Linear | Level::Stiffened | Level::Nonlinear => n3,
+            Level::Linear | Level::Stiffened | Level::Averaged | Level::Nonlinear => n3,
             Level::Full => nall,
         };
         let points = nx * ny;
@@ -397,7 +397,7 @@ pub fn rhs_work(s: &Sizes, cfg: &Config) -> Work {
     let other = match s.level {
         Level::Rigid => 0.0,
         // K̂, Ĉ, Ê (+ Ĝ, D̂) premultiplied by M⁻¹
-        Level::Linear | Level::Stiffened => mv(nd) * (3.0 + gyro + damp) + 6.0 * nd,
+        Level::Linear | Level::Stiffened | Level::Averaged => mv(nd) * (3.0 + gyro + damp) + 6.0 * nd,
         Level::Nonlinear => {
             let base = mv(nd) * (4.0 + damp) + mv(nd) + 8.0 * nd;
             let membrane = if s.condensed {
@@ -627,7 +627,11 @@ fn memory(s: &Sizes) -> (f64, f64) {
 /// exponential of size 2n + 1 per step (≈ 20 N³); for `radau5`, each LU
 /// decomposition of the real and the complex 2n × 2n iteration matrices
 /// (≈ (10/3)(2n)³).
-pub fn run_work(cfg: &Config, stats: &crate::integrators::Stats, model_evaluations: u64) -> Work {
+///
+/// `split_intervals`: the intervals of the level averaged's split flow
+/// (`Simulation::split_intervals`), each two maps of about 22 n² operations
+/// (six products of Φ or Φᵀ M and four sweeps of the shifts, `model::averaged`).
+pub fn run_work(cfg: &Config, stats: &crate::integrators::Stats, model_evaluations: u64, split_intervals: u64) -> Work {
     let s = Sizes::new(cfg);
     let dim = 2.0 * s.nd as f64;
     let n_aug = dim + 1.0;
@@ -638,6 +642,7 @@ pub fn run_work(cfg: &Config, stats: &crate::integrators::Stats, model_evaluatio
         w += Work::dense((stats.steps_accepted + stats.steps_rejected) as f64 * 20.0 * n_aug.powi(3));
     }
     w += Work::dense(stats.lu_decompositions as f64 * 10.0 / 3.0 * dim.powi(3));
+    w += Work::other(split_intervals as f64 * 22.0 * (s.nd * s.nd) as f64);
     w
 }
 

@@ -172,7 +172,7 @@ pub fn run(cfg: &Config, scene: &Scene, t_end: f64) -> Result<Run, RunError> {
     }
     r.run_s = run_s;
     r.rhs = sim.stats().rhs_evaluations;
-    r.work = crate::cost::run_work(cfg, &sim.stats(), sim.evaluations).total();
+    r.work = crate::cost::run_work(cfg, &sim.stats(), sim.evaluations, sim.split_intervals).total();
     Ok(r)
 }
 
@@ -193,7 +193,11 @@ pub fn rel_err(x: &[f64], r: &[f64]) -> f64 {
 /// (k = 1..=max_k; ssss) or [k, k'] with k' = max(1, k − 1) (cfff, whose
 /// chordwise modes are stiffer), plus `rigid`.
 pub fn default_candidates(base: &Config, max_k: usize) -> Vec<Candidate> {
-    candidates(base, max_k, &[Level::Rigid, Level::Linear, Level::Stiffened, Level::Nonlinear, Level::Full])
+    candidates(
+        base,
+        max_k,
+        &[Level::Rigid, Level::Linear, Level::Stiffened, Level::Averaged, Level::Nonlinear, Level::Full],
+    )
 }
 
 /// Transverse modes [k, k] (ssss) or [k, max(1, k − 1)] (cfff).
@@ -205,10 +209,14 @@ pub fn grid(base: &Config, k: usize) -> [usize; 2] {
     }
 }
 
-/// The candidates of the given levels at k = 1..=max_k (rigid once).
+/// The candidates of the given levels at k = 1..=max_k (rigid once;
+/// averaged only under a prescribed hub speed, the only drive it has).
 pub fn candidates(base: &Config, max_k: usize, levels: &[Level]) -> Vec<Candidate> {
     let mut v = Vec::new();
     for &level in levels {
+        if level == Level::Averaged && base.hub.drive == crate::config::Drive::Torque {
+            continue;
+        }
         if level == Level::Rigid {
             v.push(Candidate { level, transverse: base.modes.transverse });
             continue;
@@ -316,7 +324,7 @@ mod tests {
         let mut base = Config { level: Level::Full, ..Config::default() };
         base.initial.membrane = crate::config::Membrane::Equilibrium;
         base.validate().unwrap();
-        for level in [Level::Rigid, Level::Linear, Level::Stiffened, Level::Nonlinear, Level::Full] {
+        for level in [Level::Rigid, Level::Linear, Level::Stiffened, Level::Averaged, Level::Nonlinear, Level::Full] {
             let c = candidate_config(&base, Candidate { level, transverse: [2, 2] });
             c.validate().unwrap_or_else(|e| panic!("{level:?}: {e}"));
             let want = if level == Level::Full {

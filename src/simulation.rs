@@ -22,7 +22,7 @@ pub type StateObserver<'a> = dyn FnMut(f64, &[f64], &[f64]) + 'a;
 
 /// Integrator chosen for a configuration (`solver.method`).
 pub fn make_integrator(method: Method, level: Level, dim: usize, tol: Tolerances) -> Box<dyn Integrator + Send> {
-    if method == Method::Auto && matches!(level, Level::Linear | Level::Stiffened) {
+    if method == Method::Auto && matches!(level, Level::Linear | Level::Stiffened | Level::Averaged) {
         return Box::new(LinearAuto::new(dim, tol));
     }
     match resolve_method(method, level, tol) {
@@ -39,10 +39,12 @@ pub fn make_integrator(method: Method, level: Level, dim: usize, tol: Tolerances
 /// tunable tolerances), so that an FMU state saved after a tolerance change
 /// restores into the same integrator: at the linear levels the switching
 /// [`LinearAuto`] (cached exponential, DOP853 while the hub changes fast;
-/// reported as [`Method::Auto`]), DOP853 elsewhere.
+/// reported as [`Method::Auto`]), at the level averaged the same on its
+/// stiffened part composed with the averaged terms' map (the split flow of
+/// [`Simulation`]), DOP853 elsewhere.
 pub fn resolve_method(method: Method, level: Level, _tol: Tolerances) -> Method {
     match method {
-        Method::Auto if matches!(level, Level::Linear | Level::Stiffened) => Method::Auto,
+        Method::Auto if matches!(level, Level::Linear | Level::Stiffened | Level::Averaged) => Method::Auto,
         Method::Auto => Method::Dop853,
         m => m,
     }
@@ -65,18 +67,32 @@ pub fn method_label_of(cfg: &Config) -> &'static str {
 }
 
 /// Name of the integrator in use (`cexp+dop853` for `auto` at the linear
-/// levels).
+/// levels, `split(cexp+dop853)` at the level averaged).
 pub fn method_label(method: Method, level: Level) -> &'static str {
     match resolve_method(method, level, Tolerances { rtol: 1e-8, atol: 1e-12 }) {
+        Method::Auto if level == Level::Averaged => "split(cexp+dop853)",
         Method::Auto => "cexp+dop853",
         m => m.name(),
     }
 }
 
-/// State and integrator of one run.
+/// The largest phase turn δ_k h (rad) of one interval of the split flow
+/// at the level averaged: the map is exact for a mode alone, and its
+/// interplay with the hub's loads and the coupling of the modes grows
+/// with the turn.
+const SPLIT_MAX_TURN: f64 = 0.1;
+
 /// Observer of a torque-driven run: `(t, q, q̇, ω)` (s, m, m/s, rad/s).
 pub type TorqueObserver<'a> = dyn FnMut(f64, &[f64], &[f64], f64) + 'a;
 
+/// State and integrator of one run.
+///
+/// At the level averaged with `auto`, the integrator advances the
+/// stiffened part ([`PlateSystem::linear_part`]) and every interval between
+/// the requested times (call ends, observation points, and at most a turn
+/// of [`SPLIT_MAX_TURN`] of the fastest-shifted mode) is the split flow of
+/// `model::averaged`: the map at its start, the linear flow, the map at
+/// its end.
 pub struct Simulation {
     pub plate: Plate,
     scratch: Scratch,
@@ -94,6 +110,13 @@ pub struct Simulation {
     qdd: Vec<f64>,
     /// Right-hand-side evaluations since construction.
     pub evaluations: u64,
+    /// The split flow of the level averaged is in use.
+    split: bool,
+    /// Intervals of the split flow since construction (two maps each).
+    pub split_intervals: u64,
+    /// y at a call's start and the split maps' work copy (dim each).
+    y_start: Vec<f64>,
+    y_work: Vec<f64>,
 }
 
 impl Simulation {
@@ -102,7 +125,10 @@ impl Simulation {
         let nd = plate.nd;
         let j_rotor = (plate.cfg.hub.drive == Drive::Torque).then_some(plate.cfg.hub.j_rotor);
         let dim = 2 * nd + usize::from(j_rotor.is_some());
-        let mut integ = make_integrator(method_of(&plate.cfg), plate.level, dim, tol);
+        let level = plate.cfg.level;
+        let method = method_of(&plate.cfg);
+        let split = level == Level::Averaged && nd > 0 && resolve_method(method, level, tol) == Method::Auto;
+        let mut integ = make_integrator(method, level, dim, tol);
         let mut y0 = vec![0.0; dim];
         let init = &plate.cfg.initial;
         if !init.q.is_empty() {
@@ -116,7 +142,21 @@ impl Simulation {
         }
         integ.reset(0.0, &y0);
         let qdd = vec![0.0; nd];
-        Simulation { scratch: plate.scratch(), plate, integ, tol, t_rigid: 0.0, j_rotor, dim, qdd, evaluations: 0 }
+        Simulation {
+            scratch: plate.scratch(),
+            plate,
+            integ,
+            tol,
+            t_rigid: 0.0,
+            j_rotor,
+            dim,
+            qdd,
+            evaluations: 0,
+            split,
+            split_intervals: 0,
+            y_start: vec![0.0; dim],
+            y_work: vec![0.0; dim],
+        }
     }
 
     /// Apply `initial.membrane` ([`Plate::membrane_at_equilibrium`]) to
@@ -237,10 +277,107 @@ impl Simulation {
             self.t_rigid = t_end;
             return Ok(());
         }
-        let mut sys = PlateSystem { plate: &self.plate, hub, scratch: &mut self.scratch, evaluations: 0 };
+        if self.split {
+            return self.advance_split(hub, t_end, max_steps, None);
+        }
+        let mut sys =
+            PlateSystem { plate: &self.plate, hub, scratch: &mut self.scratch, evaluations: 0, linear_part: false };
         let r = self.integ.advance(&mut sys, t_end, max_steps);
         self.evaluations += sys.evaluations;
         r
+    }
+
+    /// The split flow of the level averaged to t_end (see [`Simulation`]),
+    /// observing on the grid `t_first + k dt` when asked. On error the state
+    /// is the call's start (the step-size history is not).
+    fn advance_split(
+        &mut self,
+        hub: &dyn Fn(f64) -> (f64, f64),
+        t_end: f64,
+        max_steps: u64,
+        mut obs: Option<(f64, f64, &mut StateObserver)>,
+    ) -> Result<(), IntegrationError> {
+        let nd = self.plate.nd;
+        let t0 = self.integ.t();
+        if !(t_end >= t0) {
+            return Err(IntegrationError::BadArgument(format!("t_end = {t_end} lies before the current time {t0}")));
+        }
+        if let Some((t_first, dt, _)) = &obs {
+            if !(dt.is_finite() && *dt > 0.0 && t_first.is_finite()) {
+                return Err(IntegrationError::BadArgument(format!("observation grid {t_first} + k·{dt} is not valid")));
+            }
+        }
+        self.y_start.copy_from_slice(self.integ.y());
+        // first grid index past t0 (points within a few ulp of t0 count as observed)
+        let tiny = 4.0 * f64::EPSILON * t0.abs().max(1e-300);
+        let mut k = obs.as_ref().map_or(0.0, |(t_first, dt, _)| {
+            let mut k = (((t0 - t_first) / dt).floor()).max(-1.0) + 1.0;
+            while k > 0.0 && t_first + (k - 1.0) * dt > t0 + tiny {
+                k -= 1.0;
+            }
+            while t_first + k * dt <= t0 + tiny {
+                k += 1.0;
+            }
+            k
+        });
+        let avg = self.plate.averaged().expect("the split flow is used at the level averaged only");
+        let start = self.integ.stats();
+        let mut t = t0;
+        let mut fail = None;
+        while t < t_end {
+            self.y_work.copy_from_slice(self.integ.y());
+            let (w, wd) = hub(t);
+            let (q, qd) = self.y_work.split_at_mut(nd);
+            let d_max = avg.begin(q, qd, w, wd, &mut self.scratch.avg);
+            let mut tb = t_end;
+            let mut observe_at = None;
+            if let Some((t_first, dt, _)) = &obs {
+                let to = t_first + k * dt;
+                if to <= t_end + 1e-12 * t_end.abs() {
+                    tb = to.min(t_end);
+                    observe_at = Some(to);
+                }
+            }
+            if d_max > 0.0 && t + SPLIT_MAX_TURN / d_max < tb * (1.0 - 1e-12) {
+                tb = t + SPLIT_MAX_TURN / d_max;
+                observe_at = None;
+            }
+            self.integ.set_y(&self.y_work);
+            let used = {
+                let s = self.integ.stats();
+                (s.steps_accepted + s.steps_rejected).saturating_sub(start.steps_accepted + start.steps_rejected)
+            };
+            let mut sys =
+                PlateSystem { plate: &self.plate, hub, scratch: &mut self.scratch, evaluations: 0, linear_part: true };
+            let r = self.integ.advance(&mut sys, tb, max_steps.saturating_sub(used).max(1));
+            self.evaluations += sys.evaluations;
+            if let Err(e) = r {
+                fail = Some(e);
+                break;
+            }
+            self.y_work.copy_from_slice(self.integ.y());
+            let (w, wd) = hub(tb);
+            let (q, qd) = self.y_work.split_at_mut(nd);
+            avg.end(q, qd, tb - t, w, wd, &mut self.scratch.avg);
+            if !self.y_work.iter().all(|v| v.is_finite()) {
+                fail = Some(IntegrationError::NonFinite { t: tb });
+                break;
+            }
+            self.integ.set_y(&self.y_work);
+            self.split_intervals += 1;
+            t = tb;
+            if let (Some(to), Some((_, _, observe))) = (observe_at, obs.as_mut()) {
+                observe(to, &self.y_work[..nd], &self.y_work[nd..2 * nd]);
+                k += 1.0;
+            }
+        }
+        match fail {
+            None => Ok(()),
+            Some(e) => {
+                self.integ.reset(t0, &self.y_start);
+                Err(e)
+            }
+        }
     }
 
     /// Advance to t_end, calling `observe(t, q, q̇)` on the grid t_first + k dt.
@@ -270,7 +407,11 @@ impl Simulation {
             self.t_rigid = t_end;
             return Ok(());
         }
-        let mut sys = PlateSystem { plate: &self.plate, hub, scratch: &mut self.scratch, evaluations: 0 };
+        if self.split {
+            return self.advance_split(hub, t_end, max_steps, Some((t_first, dt, observe)));
+        }
+        let mut sys =
+            PlateSystem { plate: &self.plate, hub, scratch: &mut self.scratch, evaluations: 0, linear_part: false };
         let r = self
             .integ
             .advance_observed(&mut sys, t_end, max_steps, t_first, dt, &mut |t, y| observe(t, &y[..nd], &y[nd..]));

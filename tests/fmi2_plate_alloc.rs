@@ -32,6 +32,7 @@ fn a_running_co_simulation_step_allocates_nothing() {
     for json in [
         r#"{"initial":{"q":[0.002,0,0,0,0,0,0,0,0]}}"#,
         r#"{"level":"nonlinear","initial":{"q":[0.002,0,0,0,0,0,0,0,0]}}"#,
+        r#"{"level":"averaged","initial":{"q":[0.002,0,0,0,0,0,0,0,0]}}"#,
         r#"{"level":"full","modes":{"transverse":[2,1],"inplane":[3,3]}}"#,
     ] {
         let p = Plate::new(json, fmi2CoSimulation);

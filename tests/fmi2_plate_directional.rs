@@ -51,6 +51,7 @@ const LEVELS: &[&str] = &[
     r#"{"level":"rigid"}"#,
     r#"{"level":"linear","modes":{"transverse":[2,2]}}"#,
     r#"{"level":"stiffened","modes":{"transverse":[2,2]}}"#,
+    r#"{"level":"averaged","modes":{"transverse":[2,2]}}"#,
     r#"{"level":"nonlinear","modes":{"transverse":[2,2]}}"#,
     r#"{"level":"full","modes":{"transverse":[2,1],"inplane":[2,2]}}"#,
 ];

@@ -142,6 +142,7 @@ fn configs() -> Vec<(&'static str, &'static str)> {
             "cfff",
             r#"{"boundary":"cfff","level":"linear","modes":{"transverse":[2,1]},"damping":{"alpha":0.5,"beta":1e-5}}"#,
         ),
+        ("averaged", r#"{"level":"averaged","modes":{"transverse":[2,2]},"initial":{"q":[1e-3,0,0,0]}}"#),
     ]
 }
 
@@ -1463,6 +1464,11 @@ fn random_calls_nonlinear() {
 #[test]
 fn random_calls_cfff_linear() {
     run_config(2, &seeds(), CALLS);
+}
+
+#[test]
+fn random_calls_averaged() {
+    run_config(3, &seeds(), CALLS);
 }
 
 // ------------------------------------------------------------ directed

@@ -149,6 +149,7 @@ enum LevelArg {
     Rigid,
     Linear,
     Stiffened,
+    Averaged,
     Nonlinear,
     Full,
 }
@@ -159,6 +160,7 @@ impl LevelArg {
             LevelArg::Rigid => Level::Rigid,
             LevelArg::Linear => Level::Linear,
             LevelArg::Stiffened => Level::Stiffened,
+            LevelArg::Averaged => Level::Averaged,
             LevelArg::Nonlinear => Level::Nonlinear,
             LevelArg::Full => Level::Full,
         }
@@ -195,7 +197,7 @@ struct RecommendArgs {
         long,
         value_name = "L1,L2,..",
         value_delimiter = ',',
-        default_value = "rigid,linear,stiffened,nonlinear,full"
+        default_value = "rigid,linear,stiffened,averaged,nonlinear,full"
     )]
     levels: Vec<LevelArg>,
     /// Level of the reference model

@@ -260,7 +260,7 @@ impl Assembly {
             nu,
             n: [0.0, c, s],
         };
-        let has_inplane = matches!(cfg.level, Level::Stiffened | Level::Nonlinear | Level::Full);
+        let has_inplane = matches!(cfg.level.base(), Level::Stiffened | Level::Nonlinear | Level::Full);
         let (nx, ny) = point_counts(&BasisShapes::new(cfg), has_inplane, quad_factor);
         let (xs, wx) = GaussLegendre::new(nx).on_interval(0.0, a);
         let (ys, wy) = GaussLegendre::new(ny).on_interval(-0.5 * b, 0.5 * b);

@@ -20,6 +20,7 @@
 //! in the Jacobi potential alike; the in-plane body loads are kept.
 
 pub mod assembly;
+mod averaged;
 pub mod bounds;
 mod matvec;
 mod modes;
@@ -30,6 +31,8 @@ mod quadratic;
 pub mod torque_hub;
 
 pub use assembly::{Assembly, AssemblyError};
+pub(crate) use averaged::Averaged;
+pub use averaged::AvgScratch;
 pub use bounds::{Bounds, Violation};
 pub use modes::Frequencies;
 pub use ode::PlateSystem;
@@ -88,6 +91,9 @@ pub struct Plate {
     /// Full level: the membrane on the pair products and q_m (see
     /// [`FullPairs`]), where that is cheaper than the point evaluation.
     fpairs: Option<FullPairs>,
+    /// Level averaged: the averaged von Kármán terms (see [`Averaged`]);
+    /// the rest of the plate is the stiffened level.
+    avg: Option<Averaged>,
 }
 
 /// Mass-type matrices projected on the reduced coordinates z of a level
@@ -177,6 +183,8 @@ pub struct Scratch {
     pt: DVector<f64>,
     /// q̈ at a second hub acceleration (the ω̇ solve of [`torque_hub`]).
     qdd_hub: Vec<f64>,
+    /// The averaged terms' work space (level averaged).
+    pub avg: AvgScratch,
 }
 
 impl Plate {
@@ -207,13 +215,31 @@ impl Plate {
 
     fn build(cfg: &Config, factor: usize, progress: &mut Progress) -> Result<Plate, AssemblyError> {
         let asm = Assembly::with_progress(cfg, factor, progress)?;
+        let mut p = Self::from_assembly(cfg, asm, factor, progress)?;
+        if cfg.level == Level::Averaged && p.nd > 0 {
+            // V4 from the level nonlinear on the same assembly (the point
+            // counts of both levels are those of the in-plane fields)
+            let mut c = cfg.clone();
+            c.level = Level::Nonlinear;
+            let nl = Self::from_assembly(&c, p.asm.clone(), factor, &mut Progress::none())?;
+            p.avg = Some(Averaged::build(&p, &nl).ok_or(AssemblyError::NonFiniteMatrices)?);
+        }
+        Ok(p)
+    }
+
+    fn from_assembly(
+        cfg: &Config,
+        asm: Assembly,
+        factor: usize,
+        progress: &mut Progress,
+    ) -> Result<Plate, AssemblyError> {
         let sizes = cost::Sizes::with_quadrature(cfg, factor);
-        let level = cfg.level;
+        let level = cfg.level.base();
         let n3 = asm.n3;
         let nall = asm.nall();
         let nd = match level {
             Level::Rigid => 0,
-            Level::Linear | Level::Stiffened | Level::Nonlinear => n3,
+            Level::Linear | Level::Stiffened | Level::Averaged | Level::Nonlinear => n3,
             Level::Full => nall,
         };
         let block = |m: &DMatrix<f64>| m.view((0, 0), (nd, nd)).into_owned();
@@ -260,6 +286,7 @@ impl Plate {
             red: None,
             fpairs: None,
             quad: None,
+            avg: None,
             md,
             minv: MatVec::new(minv),
             kd: MatVec::new(kd),
@@ -310,7 +337,19 @@ impl Plate {
 
     /// Whether the level is linear in the state (exponential integrators apply).
     pub fn is_linear(&self) -> bool {
+        self.has_linear_part() && self.avg.is_none()
+    }
+
+    /// Whether the level is linear apart from the averaged terms (the
+    /// levels linear and stiffened, and the stiffened part of the level
+    /// averaged): the M⁻¹-scaled blocks exist.
+    pub fn has_linear_part(&self) -> bool {
         matches!(self.level, Level::Linear | Level::Stiffened) && self.lin.is_some()
+    }
+
+    /// The level averaged's terms (`None` at the other levels).
+    pub(crate) fn averaged(&self) -> Option<&Averaged> {
+        self.avg.as_ref()
     }
 
     /// Jacobian of y' = f(t, y), y = [q; q̇], from the linear parts:
@@ -342,7 +381,7 @@ impl Plate {
     /// The augmented matrix [[0, I, 0], [−(K̂ + ω²Ĉ + ω̇Ê), −(2ωĜ + D̂), −(ω² b̂_c + ω̇ b̂_e)], [0, 0, 0]]
     /// of the linear levels ((2n+1) × (2n+1)); false at the other levels.
     pub fn augmented_linear(&self, omega: f64, omega_dot: f64, m: &mut DMatrix<f64>) -> bool {
-        if !self.is_linear() {
+        if !self.has_linear_part() {
             return false;
         }
         let Some(l) = &self.lin else { return false };
@@ -361,7 +400,7 @@ impl Plate {
     /// B_1 = −2Ĝ (velocity block); B_2 = −Ĉ and −b̂_c; B_3 = −Ê and −b̂_e.
     /// Writes B_k for k < 4 and returns true at the linear levels.
     pub fn linear_term(&self, k: usize, m: &mut DMatrix<f64>) -> bool {
-        let (true, Some(l)) = (self.is_linear(), &self.lin) else { return false };
+        let (true, Some(l)) = (self.has_linear_part(), &self.lin) else { return false };
         let n = self.nd;
         m.fill(0.0);
         for i in 0..n {
@@ -465,6 +504,7 @@ impl Plate {
             pc: DVector::zeros(npairs),
             pt: DVector::zeros(npairs),
             qdd_hub: vec![0.0; self.nd],
+            avg: AvgScratch::new(self.avg.as_ref().map_or(0, |a| a.len())),
         }
     }
 
@@ -644,14 +684,31 @@ impl Plate {
         if nd == 0 {
             return;
         }
-        let w2 = omega * omega;
         // q and q̇ are their slices' first nd entries (callers may pass more)
+        let (q, qd) = (&q[..nd], &qd[..nd]);
+        if self.has_linear_part() {
+            self.accel_linear_part(q, qd, omega, omega_dot, qdd);
+            if let Some(a) = &self.avg {
+                a.add_accel(q, qd, omega, omega_dot, &mut s.avg, qdd);
+            }
+            return;
+        }
+        self.generalized_force(q, qd, omega, omega_dot, s, true);
+        self.minv.gemv(&mut qdd[..nd], 1.0, s.force.as_slice(), 0.0);
+    }
+
+    /// q̈ of the linear part alone ([`Plate::has_linear_part`]: at the
+    /// level averaged the stiffened level, without the averaged terms);
+    /// nothing written elsewhere. No heap allocation.
+    pub fn accel_linear_part(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, qdd: &mut [f64]) {
+        let nd = self.nd;
+        let w2 = omega * omega;
         let (q, qd) = (&q[..nd], &qd[..nd]);
         let qv = DVectorView::from_slice(q, nd);
         let qdv = DVectorView::from_slice(qd, nd);
-        if let (true, Some(l)) = (self.is_linear(), &self.lin) {
+        if let (true, Some(l)) = (self.has_linear_part(), &self.lin) {
             // linear levels: everything premultiplied by M⁻¹
-            let mut a = DVectorViewMut::from_slice(qdd, nd);
+            let mut a = DVectorViewMut::from_slice(&mut qdd[..nd], nd);
             a.gemv(-1.0, &l.k, &qv, 0.0);
             a.gemv(-w2, &l.c, &qv, 1.0);
             a.axpy(-w2, &l.bc, 1.0);
@@ -665,10 +722,7 @@ impl Plate {
             if self.has_damping {
                 a.gemv(-1.0, &l.d, &qdv, 1.0);
             }
-            return;
         }
-        self.generalized_force(q, qd, omega, omega_dot, s, true);
-        self.minv.gemv(&mut qdd[..nd], 1.0, s.force.as_slice(), 0.0);
     }
 
     /// The remainder F = M q̈ + K q of the second-order form
@@ -682,8 +736,9 @@ impl Plate {
         if nd == 0 {
             return;
         }
-        if self.is_linear() {
-            // the linear blocks carry M⁻¹: M q̈ + K q from q̈
+        if self.has_linear_part() {
+            // the linear blocks carry M⁻¹: M q̈ + K q from q̈ (the averaged
+            // terms included)
             let mut qdd = std::mem::take(&mut s.qdd);
             self.accel(q, qd, omega, omega_dot, s, &mut qdd);
             let mut o = DVectorViewMut::from_slice(&mut out[..nd], nd);
@@ -729,7 +784,7 @@ impl Plate {
         }
         match self.level {
             Level::Rigid | Level::Linear => {}
-            Level::Stiffened => {
+            Level::Stiffened | Level::Averaged => {
                 let mut f3 = s.force.rows_mut(0, n3);
                 f3.gemv(-w2, &self.asm.kgc, &qv, 1.0);
                 if omega_dot != 0.0 {

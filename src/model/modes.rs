@@ -117,7 +117,7 @@ impl Plate {
         match self.level {
             Level::Rigid => DMatrix::zeros(0, 0),
             Level::Linear => &a.kb + a.c.view((0, 0), (n3, n3)) * (w * w),
-            Level::Stiffened => &a.kb + (a.c.view((0, 0), (n3, n3)) + &a.kgc) * (w * w),
+            Level::Stiffened | Level::Averaged => &a.kb + (a.c.view((0, 0), (n3, n3)) + &a.kgc) * (w * w),
             Level::Nonlinear | Level::Full => {
                 let q = self.equilibrium(w);
                 let mut s = self.scratch();

@@ -12,6 +12,17 @@ pub struct PlateSystem<'a> {
     pub hub: &'a dyn Fn(f64) -> (f64, f64),
     pub scratch: &'a mut Scratch,
     pub evaluations: u64,
+    /// The linear part alone ([`Plate::has_linear_part`]): at the level
+    /// averaged the stiffened level without the averaged terms, the part
+    /// the split flow integrates; at the other levels no difference.
+    pub linear_part: bool,
+}
+
+impl PlateSystem<'_> {
+    /// Whether the system integrated is linear in y.
+    fn linear(&self) -> bool {
+        self.plate.is_linear() || (self.linear_part && self.plate.has_linear_part())
+    }
 }
 
 impl OdeSystem for PlateSystem<'_> {
@@ -24,16 +35,20 @@ impl OdeSystem for PlateSystem<'_> {
         let (q, qd) = y.split_at(nd);
         let (dq, dqd) = dydt.split_at_mut(nd);
         dq.copy_from_slice(qd);
-        self.plate.accel(q, qd, omega, omega_dot, self.scratch, dqd);
+        if self.linear_part && self.plate.has_linear_part() {
+            self.plate.accel_linear_part(q, qd, omega, omega_dot, dqd);
+        } else {
+            self.plate.accel(q, qd, omega, omega_dot, self.scratch, dqd);
+        }
         self.evaluations += 1;
     }
     fn augmented_linear(&mut self, t: f64, m: &mut DMatrix<f64>) -> bool {
         let (omega, omega_dot) = (self.hub)(t);
         self.evaluations += 1;
-        self.plate.augmented_linear(omega, omega_dot, m)
+        self.linear() && self.plate.augmented_linear(omega, omega_dot, m)
     }
     fn linear_terms(&self) -> usize {
-        if self.plate.is_linear() && self.plate.nd > 0 {
+        if self.linear() && self.plate.nd > 0 {
             4
         } else {
             0

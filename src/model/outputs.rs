@@ -142,8 +142,14 @@ impl Plate {
                 let dw = omega_dot.abs().max(1.0);
                 o.j_eff = if self.nd == 0 {
                     self.asm.j0 // rigid: τ = J₀ ω̇ exactly
-                } else if self.level == Level::Stiffened && self.red.is_some() && self.lin.is_some() {
+                } else if self.level == Level::Stiffened
+                    && self.red.is_some()
+                    && self.lin.is_some()
+                    && self.avg.is_none()
+                {
                     // analytic, from the field state `torque` just left in s
+                    // (at the level averaged τ sees ω̇ also through the
+                    // averaged terms: the stencil below)
                     self.j_eff_stiffened(q, omega, omega_dot, s)
                 } else if matches!(self.level, Level::Linear | Level::Full) {
                     // affine in ω̇: one difference is exact (up to round-off)
@@ -361,7 +367,7 @@ impl Plate {
         s.qa.rows_mut(0, nd).copy_from(&qv);
         let um = match self.level {
             Level::Rigid | Level::Linear => 0.0,
-            Level::Stiffened => {
+            Level::Stiffened | Level::Averaged => {
                 // reduced coordinates [q3; ω²; ω̇]
                 let k2 = &self.red.as_ref().unwrap().k2;
                 s.qa[n3] = w2;

@@ -702,7 +702,7 @@ pub fn table(cfg: &Config, labels: &[String]) -> VariableTable<PlateFmu> {
     // the hub equation, which involves every state and tau_drive (at level
     // rigid, omega_dot = tau_drive / (J_rotor + J0), tau_drive alone), so a
     // dependency on omega_dot becomes one on those.
-    let condensed = matches!(c.level, Level::Stiffened | Level::Nonlinear);
+    let condensed = matches!(c.level, Level::Stiffened | Level::Averaged | Level::Nonlinear);
     let rigid = c.level == Level::Rigid;
     let q_states: Vec<u32> = (0..nd as u32).map(|i| vr::Q + i).collect();
     let qd_states: Vec<u32> = (0..nd as u32).map(|i| vr::QD + i).collect();
@@ -775,6 +775,9 @@ pub fn table(cfg: &Config, labels: &[String]) -> VariableTable<PlateFmu> {
             // and J_eff (docs/model.md §5.5, Plate::j_eff_stiffened) sees qd
             // and ω̇ only through C and G at the omega_dot index, 0 too
             "J_eff" if c.level == Level::Stiffened => q_states.iter().copied().chain([w]).collect(),
+            // averaged: the averaged terms in q̈ see qd (the amplitudes) and
+            // omega_dot (the quasi-static response), so the slope of τ does
+            "J_eff" if c.level == Level::Averaged => plate_states.iter().copied().chain([w, wd]).collect(),
             // nonlinear: the slope of τ in ω̇ (5-point stencil) has no qd
             // (τ is affine in qd there, its qd part cancels in the slope)
             "J_eff" if condensed => q_states.iter().copied().chain([w, wd]).collect(),

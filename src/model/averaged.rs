@@ -1,0 +1,464 @@
+//! The level `averaged` (docs/model.md §4.12): the stiffened level plus the
+//! von Kármán terms of the level nonlinear averaged over the fast phases
+//! of the modes (first-order averaging), which leaves each mode an
+//! amplitude-dependent frequency.
+//!
+//! **Coefficients.** In the mass-normalised modes φ_k of (K_b, M) at rest
+//! (η = Φᵀ M q, q = Φ η; η in m·√kg), the membrane energy of the level
+//! nonlinear at rest is a quartic form V4(η) = Σ T_abcd η_a η_b η_c η_d
+//! (J), read from that level's force f = −∂V4/∂q as V4(q) = −¼ qᵀ f(q)
+//! (Euler: V4 is homogeneous of degree 4). With η_k = A_k cos θ_k and the
+//! phases independent, ⟨V4⟩ = Σ_k ⅜ T_kkkk A_k⁴ + Σ_{k<j} (3/2) T_kkjj A_k² A_j²,
+//! and with the actions I_k = ½ ω_k A_k² each frequency rises by
+//! `δ_k = ∂⟨V4⟩/∂I_k = (B A²)_k / (2 ω_k)` (rad/s), B_kk = 3 T_kkkk,
+//! B_kj = 6 T_kkjj (1/s² per (m·√kg)²). T_kkkk and 6 T_kkjj are the x⁴ and
+//! x²y² coefficients of V4(x φ_k + y φ_j), read exactly from five values
+//! of that quartic. (Duffing η̈ + ω²η + βη³ = 0: δ = 3βA²/(8ω).)
+//!
+//! **Equation.** Each mode oscillates about its quasi-static response to
+//! the hub's loads, η_s,k = g_k / ω_k² with g_k = −Ω² φ_kᵀ f_c − Ω̇ φ_kᵀ f_e,
+//! where ω_k² = ω_k,0² + Ω² φ_kᵀ(C + K_gc)φ_k + Ω̇ φ_kᵀ(E + K_ge)φ_k is the
+//! stiffened level's frequency at the hub's state (Rayleigh quotient in
+//! the modes at rest). With x_k = η_k − η_s,k, Ω_k = ω_k + δ_k and the
+//! amplitude A_k² = x_k² + (η̇_k / Ω_k)² (the invariant of the oscillation
+//! at Ω_k; two fixed-point sweeps from Ω = ω),
+//! `q̈ = q̈_stiffened − Φ [(Ω_k² − ω_k²) x_k]_k`.
+//! The stiffened level's linear flow stays exact (centrifugal and Euler
+//! stiffening, Coriolis, damping, the coupling of the modes); only the
+//! nonlinear correction uses the modes at rest and the diagonal of the
+//! hub's terms in them.
+//!
+//! **Split flow.** Over an interval [t_a, t_b] with the amplitudes frozen
+//! at t_a, the correction is exact as a map: scale each mode's oscillating
+//! velocity by ω_k/Ω_k ([`Averaged::begin`]), advance the stiffened level,
+//! then rotate each (x_k, η̇_k/ω_k) by δ_k (t_b − t_a) and scale the
+//! velocity back by Ω_k/ω_k ([`Averaged::end`]): for one mode at constant
+//! hub speed that is the flow of η̈ = −Ω_k² x_k exactly, whatever the
+//! interval; what is not exact is the interplay with the hub's loads and
+//! the mode coupling over the interval, O(δ (t_b − t_a)) of them.
+//!
+//! **Limits.** First order in the nonlinearity: the second-order
+//! frequency shift (≈ 1e-5 of ω at the paper's 0.1 h, a phase error that
+//! grows with time), the harmonics (3ω, ω_a ± ω_b ± ω_c) and internal
+//! resonances among the modes that carry amplitude are not modelled;
+//! `plate recommend` and docs/bench/model_levels.md measure the error
+//! against the level nonlinear. A mode whose stiffened ω_k² falls below a
+//! quarter of its value at rest (near buckling under the hub's loads) is
+//! left uncorrected, and a softening shift is held at δ_k ≥ −ω_k/2.
+
+use super::Plate;
+use nalgebra::{DMatrix, DVector, DVectorView, DVectorViewMut};
+
+/// Fixed-point sweeps of A_k² = x_k² + (η̇_k / (ω_k + δ_k))²: each
+/// shrinks the error of δ by about 2δ/ω (1e-2 at the paper's 0.1 h); a
+/// fixed count keeps the map smooth and the runs repeatable.
+const SWEEPS: usize = 4;
+
+/// The averaged von Kármán terms of one configuration (built once).
+#[derive(Clone, Debug)]
+pub(crate) struct Averaged {
+    /// Φ (n × n): the mass-normalised modes of (K_b, M) at rest, by rising
+    /// frequency (1/√kg).
+    phi: DMatrix<f64>,
+    /// Φᵀ M (√kg).
+    phit_m: DMatrix<f64>,
+    /// ω_k,0² (rad²/s²), φ_kᵀ(C + K_gc)φ_k (1), φ_kᵀ(E + K_ge)φ_k (s).
+    w2: DVector<f64>,
+    c: DVector<f64>,
+    e: DVector<f64>,
+    /// φ_kᵀ f_c (m·√kg), φ_kᵀ f_e (m·√kg·s): the modal body loads per Ω², per Ω̇.
+    bc: DVector<f64>,
+    be: DVector<f64>,
+    /// B (1/s² per (m·√kg)²).
+    b: DMatrix<f64>,
+}
+
+/// Work space of the averaged terms (n entries each), part of
+/// [`super::Scratch`].
+#[derive(Clone, Debug)]
+pub struct AvgScratch {
+    /// η, then x = η − η_s (m·√kg).
+    x: DVector<f64>,
+    /// η̇ (m·√kg/s).
+    v: DVector<f64>,
+    /// ω_k at the hub's state (rad/s); 0 where the mode is left uncorrected.
+    w: DVector<f64>,
+    a2: DVector<f64>,
+    /// δ_k (rad/s).
+    d: DVector<f64>,
+    /// δ_k frozen by [`Averaged::begin`] for [`Averaged::end`].
+    d_frozen: DVector<f64>,
+    t1: DVector<f64>,
+    t2: DVector<f64>,
+}
+
+impl AvgScratch {
+    pub(crate) fn new(n: usize) -> AvgScratch {
+        let z = || DVector::zeros(n);
+        AvgScratch { x: z(), v: z(), w: z(), a2: z(), d: z(), d_frozen: z(), t1: z(), t2: z() }
+    }
+}
+
+impl Averaged {
+    /// From the plate at its base level (stiffened: `p`, whose linear
+    /// blocks give the hub's terms) and the same configuration at the level
+    /// nonlinear (`nl`, whose membrane gives V4). `None` if M is not
+    /// positive definite or the modes are not finite.
+    pub(crate) fn build(p: &Plate, nl: &Plate) -> Option<Averaged> {
+        let n = p.asm.n3;
+        let l = p.lin.as_ref()?;
+        let m = &p.md;
+        let chol = m.clone().cholesky()?;
+        let lo = chol.l();
+        // S = L⁻¹ K_b L⁻ᵀ, symmetric; Φ = L⁻ᵀ U
+        let y = lo.solve_lower_triangular(&p.asm.kb)?;
+        let s = lo.solve_lower_triangular(&y.transpose())?;
+        let s = (&s + s.transpose()) * 0.5;
+        let eig = s.symmetric_eigen();
+        let mut order: Vec<usize> = (0..n).collect();
+        order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+        let u = DMatrix::from_fn(n, n, |i, j| eig.eigenvectors[(i, order[j])]);
+        let phi = lo.tr_solve_lower_triangular(&u)?;
+        let w2 = DVector::from_fn(n, |k, _| eig.eigenvalues[order[k]]);
+        let phit_m = phi.transpose() * m;
+        let rq = |a: &DMatrix<f64>| {
+            let pa = &phit_m * a * &phi;
+            DVector::from_fn(n, |k, _| pa[(k, k)])
+        };
+        let (c, e) = (rq(&l.c), rq(&l.e));
+        let (bc, be) = (&phit_m * &l.bc, &phit_m * &l.be);
+        // V4 from the level nonlinear's membrane force at rest
+        let mut sn = nl.scratch();
+        let mut f = vec![0.0; n];
+        let zero = vec![0.0; n];
+        let mut v4 = |q: &[f64]| -> f64 {
+            nl.remainder_force(q, &zero, 0.0, 0.0, &mut sn, &mut f);
+            -0.25 * q.iter().zip(&f).map(|(a, b)| a * b).sum::<f64>()
+        };
+        // each mode scaled to a deflection of the order of the thickness
+        let h = p.cfg.plate.h;
+        let scale: Vec<f64> = (0..n).map(|k| h / phi.column(k).amax()).collect();
+        let col = |k: usize, x: f64| -> Vec<f64> { phi.column(k).iter().map(|v| v * x).collect() };
+        let add = |a: &[f64], b: &[f64], sb: f64| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x + sb * y).collect() };
+        let own: Vec<f64> = (0..n).map(|k| v4(&col(k, scale[k]))).collect();
+        let mut b = DMatrix::zeros(n, n);
+        for k in 0..n {
+            b[(k, k)] = 3.0 * own[k] / scale[k].powi(4);
+            for j in 0..k {
+                let (ck, cj) = (col(k, scale[k]), col(j, scale[j]));
+                let sum = v4(&add(&ck, &cj, 1.0)) + v4(&add(&ck, &cj, -1.0));
+                let p_kj = (0.5 * sum - own[k] - own[j]) / (scale[k] * scale[j]).powi(2);
+                b[(k, j)] = p_kj;
+                b[(j, k)] = p_kj;
+            }
+        }
+        let all = [&phi, &phit_m, &b].iter().all(|a| a.iter().all(|v| v.is_finite()))
+            && [&w2, &c, &e, &bc, &be].iter().all(|a| a.iter().all(|v| v.is_finite()));
+        all.then_some(Averaged { phi, phit_m, w2, c, e, bc, be, b })
+    }
+
+    /// Number of modes.
+    pub(crate) fn len(&self) -> usize {
+        self.w2.len()
+    }
+
+    /// The frequency shifts δ (rad/s) of [`Averaged::b`] for the current
+    /// `s.a2` and `s.w`, into `s.d`.
+    fn shifts(&self, s: &mut AvgScratch) {
+        s.d.gemv(1.0, &self.b, &s.a2, 0.0);
+        for k in 0..self.len() {
+            let w = s.w[k];
+            s.d[k] = if w > 0.0 { (0.5 * s.d[k] / w).max(-0.5 * w) } else { 0.0 };
+        }
+    }
+
+    /// x = η − η_s, η̇ and ω_k at (q, q̇, Ω, Ω̇) into `s` (no δ).
+    fn oscillation(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, s: &mut AvgScratch) {
+        let n = self.len();
+        s.x.gemv(1.0, &self.phit_m, &DVectorView::from_slice(&q[..n], n), 0.0);
+        s.v.gemv(1.0, &self.phit_m, &DVectorView::from_slice(&qd[..n], n), 0.0);
+        let w2 = omega * omega;
+        for k in 0..n {
+            let wk2 = self.w2[k] + w2 * self.c[k] + omega_dot * self.e[k];
+            if self.w2[k] > 0.0 && wk2 > 0.25 * self.w2[k] {
+                s.w[k] = wk2.sqrt();
+                s.x[k] += (w2 * self.bc[k] + omega_dot * self.be[k]) / wk2;
+            } else {
+                s.w[k] = 0.0;
+            }
+        }
+    }
+
+    /// [`Averaged::oscillation`], then A² and δ by [`SWEEPS`] sweeps of
+    /// A_k² = x_k² + (η̇_k / (ω_k + δ_k))².
+    fn state(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, s: &mut AvgScratch) {
+        self.oscillation(q, qd, omega, omega_dot, s);
+        s.d.fill(0.0);
+        for _ in 0..SWEEPS {
+            for k in 0..self.len() {
+                let big = s.w[k] + s.d[k];
+                s.a2[k] = if s.w[k] > 0.0 { s.x[k] * s.x[k] + (s.v[k] / big).powi(2) } else { 0.0 };
+            }
+            self.shifts(s);
+        }
+    }
+
+    /// Adds the averaged correction −Φ [(Ω_k² − ω_k²) x_k] to `qdd` (m/s²).
+    /// No allocation.
+    pub(crate) fn add_accel(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        omega: f64,
+        omega_dot: f64,
+        s: &mut AvgScratch,
+        qdd: &mut [f64],
+    ) {
+        self.state(q, qd, omega, omega_dot, s);
+        for k in 0..self.len() {
+            let (w, d) = (s.w[k], s.d[k]);
+            s.t1[k] = -(2.0 * w + d) * d * s.x[k];
+        }
+        let n = self.len();
+        DVectorViewMut::from_slice(&mut qdd[..n], n).gemv(1.0, &self.phi, &s.t1, 1.0);
+    }
+
+    /// Start of a split interval at (q, q̇) for the hub's (Ω, Ω̇): freezes
+    /// δ, scales each oscillating modal velocity by ω_k / Ω_k (in place).
+    /// Returns the largest δ_k (rad/s).
+    pub(crate) fn begin(&self, q: &[f64], qd: &mut [f64], omega: f64, omega_dot: f64, s: &mut AvgScratch) -> f64 {
+        self.state(q, qd, omega, omega_dot, s);
+        let mut d_max: f64 = 0.0;
+        for k in 0..self.len() {
+            let (w, d) = (s.w[k], s.d[k]);
+            s.t1[k] = if w > 0.0 { s.v[k] * (w / (w + d) - 1.0) } else { 0.0 };
+            d_max = d_max.max(d.abs());
+        }
+        s.d_frozen.copy_from(&s.d);
+        let n = self.len();
+        DVectorViewMut::from_slice(&mut qd[..n], n).gemv(1.0, &self.phi, &s.t1, 1.0);
+        d_max
+    }
+
+    /// End of a split interval of length `h` (s) at (q, q̇), the hub's
+    /// (Ω, Ω̇) at its end: each mode's (x_k, η̇_k/ω_k) rotated by δ_k h
+    /// (δ frozen by [`Averaged::begin`]), the velocity scaled by Ω_k / ω_k
+    /// (in place).
+    pub(crate) fn end(&self, q: &mut [f64], qd: &mut [f64], h: f64, omega: f64, omega_dot: f64, s: &mut AvgScratch) {
+        self.oscillation(q, qd, omega, omega_dot, s);
+        for k in 0..self.len() {
+            let (w, d) = (s.w[k], s.d_frozen[k]);
+            if w > 0.0 {
+                let (x, u) = (s.x[k], s.v[k] / w);
+                let (sn, cs) = (d * h).sin_cos();
+                let (x1, u1) = (x * cs + u * sn, u * cs - x * sn);
+                s.t1[k] = x1 - x;
+                s.t2[k] = u1 * (w + d) - s.v[k];
+            } else {
+                s.t1[k] = 0.0;
+                s.t2[k] = 0.0;
+            }
+        }
+        let n = self.len();
+        DVectorViewMut::from_slice(&mut q[..n], n).gemv(1.0, &self.phi, &s.t1, 1.0);
+        DVectorViewMut::from_slice(&mut qd[..n], n).gemv(1.0, &self.phi, &s.t2, 1.0);
+    }
+
+    /// The frequency shifts δ_k (rad/s) at (q, q̇, Ω, Ω̇), by rising ω_k,0.
+    #[cfg(test)]
+    pub(crate) fn shifts_at(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, s: &mut AvgScratch) -> Vec<f64> {
+        self.state(q, qd, omega, omega_dot, s);
+        s.d.iter().copied().collect()
+    }
+
+    /// The mode shapes at rest (columns, mass-normalised) and ω_k,0 (rad/s).
+    #[cfg(test)]
+    pub(crate) fn modes(&self) -> (&DMatrix<f64>, Vec<f64>) {
+        (&self.phi, self.w2.iter().map(|v| v.max(0.0).sqrt()).collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::config::{Config, Level, Method};
+    use crate::model::Plate;
+    use crate::simulation::Simulation;
+
+    fn config(level: Level, method: Method, rtol: f64) -> Config {
+        let mut c = Config { level, ..Config::default() };
+        c.solver.method = method;
+        c.solver.rtol = Some(rtol);
+        c
+    }
+
+    /// The modal coordinates η = Φᵀ M q of `avg` along a free run of
+    /// `plate` at rest from q = Σ a_k φ_k, sampled every `dt` up to `t_end`.
+    fn free_run(plate: Plate, modes: &[(usize, f64)], t_end: f64, dt: f64) -> Vec<Vec<f64>> {
+        let avg_plate = Plate::new(&Config { level: Level::Averaged, ..plate.cfg.clone() });
+        let avg = avg_plate.averaged().unwrap();
+        let n = avg.len();
+        let mut q = vec![0.0; n];
+        for &(k, a) in modes {
+            for i in 0..n {
+                q[i] += a * avg.phi[(i, k)];
+            }
+        }
+        let mut sim = Simulation::new(plate);
+        sim.reset(0.0, &q, &vec![0.0; n]);
+        let mut out = Vec::new();
+        let phit_m = avg.phit_m.clone();
+        sim.advance_observed(&|_| (0.0, 0.0), t_end, u64::MAX, dt, dt, &mut |_, q, _| {
+            let eta = &phit_m * nalgebra::DVector::from_column_slice(q);
+            out.push(eta.iter().copied().collect());
+        })
+        .unwrap();
+        out
+    }
+
+    /// Mean angular frequency (rad/s) of the signal from its zero crossings.
+    fn frequency(x: &[f64], dt: f64) -> f64 {
+        let mut crossings = Vec::new();
+        for i in 1..x.len() {
+            if x[i - 1] * x[i] < 0.0 {
+                crossings.push((i as f64 - 1.0 + x[i - 1] / (x[i - 1] - x[i])) * dt);
+            }
+        }
+        let (first, last) = (crossings[0], crossings[crossings.len() - 1]);
+        std::f64::consts::PI * (crossings.len() - 1) as f64 / (last - first)
+    }
+
+    /// The shift of the first mode's frequency that the level nonlinear
+    /// shows in a free vibration at rest (zero crossings over 40 periods)
+    /// is the averaged δ₁ = B₁₁ A₁² / (2ω₁), alone and with the second
+    /// mode carrying amplitude (the cross term B₁₂), to 1.5 % (measured:
+    /// 0.1 %, 0.4 % and 0.8 %, the second-order part growing as A²): the
+    /// coefficients from the membrane energy against an integration of the
+    /// membrane force.
+    #[test]
+    fn frequency_shifts_match_free_vibrations_of_the_level_nonlinear() {
+        let nl = Plate::new(&config(Level::Nonlinear, Method::Dop853, 1e-12));
+        let avg_plate = Plate::new(&Config { level: Level::Averaged, ..Config::default() });
+        let avg = avg_plate.averaged().unwrap();
+        let (phi, w) = avg.modes();
+        let h = nl.cfg.plate.h;
+        let unit = |k: usize| h / phi.column(k).amax();
+        let dt = 2.0 * std::f64::consts::PI / w[0] / 64.0;
+        let t_end = 40.0 * 2.0 * std::f64::consts::PI / w[0];
+        for (modes, label) in [
+            (vec![(0, 0.05 * unit(0))], "mode 1 alone at 0.05 h"),
+            (vec![(0, 0.1 * unit(0))], "mode 1 alone at 0.1 h"),
+            (vec![(0, 0.01 * unit(0)), (1, 0.1 * unit(1))], "mode 1 at 0.01 h, mode 2 at 0.1 h"),
+        ] {
+            let eta = free_run(nl.clone(), &modes, t_end, dt);
+            let x: Vec<f64> = eta.iter().map(|e| e[0]).collect();
+            let shift = frequency(&x, dt) - w[0];
+            let mut q = vec![0.0; avg.len()];
+            for &(k, a) in &modes {
+                for i in 0..q.len() {
+                    q[i] += a * phi[(i, k)];
+                }
+            }
+            let mut s = avg_plate.scratch();
+            let d = avg.shifts_at(&q, &vec![0.0; q.len()], 0.0, 0.0, &mut s.avg)[0];
+            assert!(
+                shift > 0.0 && ((shift - d) / d).abs() < 0.015,
+                "{label}: measured shift {shift} rad/s, averaged {d}"
+            );
+        }
+    }
+    /// w_probe every `dt` of a run of `cfg` from its start under `hub`.
+    fn probe(cfg: &Config, hub: &dyn Fn(f64) -> (f64, f64), t_end: f64, dt: f64) -> Vec<f64> {
+        let mut sim = Simulation::new(Plate::new(cfg));
+        let mut out = Vec::new();
+        let probe = sim.plate.asm.probe.clone();
+        sim.advance_observed(hub, t_end, u64::MAX, dt, dt, &mut |_, q, _| {
+            out.push(probe.dot(&nalgebra::DVector::from_column_slice(q)))
+        })
+        .unwrap();
+        out
+    }
+
+    fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+        let m = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        a.iter().zip(b).fold(0.0f64, |e, (x, y)| e.max((x - y).abs())) / m
+    }
+
+    fn paper_start(level: Level, method: Method, rtol: f64) -> Config {
+        let mut c = config(level, method, rtol);
+        c.initial.q = vec![0.0; 9];
+        c.initial.q[0] = 0.1 * c.plate.h;
+        c
+    }
+
+    /// The paper's spin-up with q₁(0) = 0.1 h over 0.2 s (300 periods of
+    /// the first mode): the level averaged stays within 1 % of the level
+    /// nonlinear where the stiffened level, without the 0.5 % frequency
+    /// shift, is off by more than its own amplitude; its split flow (`auto`)
+    /// and its equation integrated by DOP853 agree to 1e-6.
+    #[test]
+    fn the_paper_scene_tracks_the_level_nonlinear() {
+        let hub = |t: f64| crate::hub::Scene::paper().profile.eval(t);
+        let (t_end, dt) = (0.2, 1e-3);
+        let nl = probe(&paper_start(Level::Nonlinear, Method::Dop853, 1e-11), &hub, t_end, dt);
+        let st = probe(&paper_start(Level::Stiffened, Method::Auto, 1e-10), &hub, t_end, dt);
+        let split = probe(&paper_start(Level::Averaged, Method::Auto, 1e-10), &hub, t_end, dt);
+        let ode = probe(&paper_start(Level::Averaged, Method::Dop853, 1e-12), &hub, t_end, dt);
+        let (e_st, e_av, e_split) = (max_diff(&st, &nl), max_diff(&split, &nl), max_diff(&split, &ode));
+        assert!(e_st > 1.0, "stiffened against nonlinear: {e_st}");
+        assert!(e_av < 0.01, "averaged against nonlinear: {e_av}");
+        assert!(e_split < 1e-6, "split flow against the averaged equation: {e_split}");
+    }
+
+    /// A hard spin-up from rest whose acceleration rises smoothly to
+    /// 4000 rad/s² over 40 ms (ten periods of the first mode) and stays:
+    /// a quasi-static deflection under the Euler load of 0.065 h and almost
+    /// no vibration. The averaged terms see the oscillation about the
+    /// quasi-static response only, so the level averaged stays with the
+    /// level stiffened (to 1e-5 of the peak; 9e-8 measured) through its
+    /// split flow and its equation; taken for an oscillation, the
+    /// deflection is off by 4e-3 and 7e-3.
+    #[test]
+    fn a_quasi_static_deflection_is_not_turned() {
+        let (a, tr) = (4000.0, 0.04);
+        let pi = std::f64::consts::PI;
+        let hub = move |t: f64| {
+            if t < tr {
+                (0.5 * a * (t - tr / pi * (pi * t / tr).sin()), 0.5 * a * (1.0 - (pi * t / tr).cos()))
+            } else {
+                (0.5 * a * tr + a * (t - tr), a)
+            }
+        };
+        let (t_end, dt) = (0.06, 1e-4);
+        let st = probe(&config(Level::Stiffened, Method::Dop853, 1e-12), &hub, t_end, dt);
+        let split = probe(&config(Level::Averaged, Method::Auto, 1e-10), &hub, t_end, dt);
+        let ode = probe(&config(Level::Averaged, Method::Dop853, 1e-12), &hub, t_end, dt);
+        let peak = st.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(peak > 0.05 * 0.02, "static deflection {peak} m");
+        assert!(max_diff(&split, &st) < 1e-5, "split flow: {}", max_diff(&split, &st));
+        assert!(max_diff(&ode, &st) < 1e-5, "equation: {}", max_diff(&ode, &st));
+    }
+
+    /// A saved split-flow run continues bit for bit after a restore.
+    #[test]
+    fn the_split_flow_restores_bit_for_bit() {
+        let hub = |t: f64| crate::hub::Scene::paper().profile.eval(t);
+        let mut sim = Simulation::new(Plate::new(&paper_start(Level::Averaged, Method::Auto, 1e-8)));
+        for k in 1..=20 {
+            sim.advance(&hub, k as f64 * 1e-3, u64::MAX).unwrap();
+        }
+        let saved = sim.save();
+        for k in 21..=40 {
+            sim.advance(&hub, k as f64 * 1e-3, u64::MAX).unwrap();
+        }
+        let first: Vec<f64> = sim.q().iter().chain(sim.qd()).copied().collect();
+        sim.restore(&saved).unwrap();
+        for k in 21..=40 {
+            sim.advance(&hub, k as f64 * 1e-3, u64::MAX).unwrap();
+        }
+        let again: Vec<f64> = sim.q().iter().chain(sim.qd()).copied().collect();
+        assert_eq!(
+            first.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            again.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
+    }
+}
