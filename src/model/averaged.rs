@@ -1,6 +1,6 @@
 //! The level `averaged` (docs/model.md §4.12): the stiffened level plus the
 //! von Kármán terms of the level nonlinear averaged over the fast phases
-//! of the modes (first-order averaging), which leaves each mode an
+//! of the modes (method of averaging), which leaves each mode an
 //! amplitude-dependent frequency.
 //!
 //! **Coefficients.** In the mass-normalised modes φ_k of (K_b, M) at rest
@@ -13,7 +13,10 @@
 //! `δ_k = ∂⟨V4⟩/∂I_k = (B A²)_k / (2 ω_k)` (rad/s), B_kk = 3 T_kkkk,
 //! B_kj = 6 T_kkjj (1/s² per (m·√kg)²). T_kkkk and 6 T_kkjj are the x⁴ and
 //! x²y² coefficients of V4(x φ_k + y φ_j), read exactly from five values
-//! of that quartic. (Duffing η̈ + ω²η + βη³ = 0: δ = 3βA²/(8ω).)
+//! of that quartic. (Duffing η̈ + ω²η + βη³ = 0: δ = 3βA²/(8ω).) Each
+//! mode's own shift gets its second order from Lindstedt's series for a
+//! Duffing oscillator released from rest at A, −(7/12) δ_kk²/ω_k
+//! ([`SECOND_ORDER`]); the cross terms are first order.
 //!
 //! **Equation.** Each mode oscillates about its quasi-static response to
 //! the hub's loads, η_s,k = g_k / ω_k² with g_k = −Ω² φ_kᵀ f_c − Ω̇ φ_kᵀ f_e,
@@ -37,10 +40,10 @@
 //! interval; what is not exact is the interplay with the hub's loads and
 //! the mode coupling over the interval, O(δ (t_b − t_a)) of them.
 //!
-//! **Limits.** First order in the nonlinearity: the second-order
-//! frequency shift (≈ 1e-5 of ω at the paper's 0.1 h, a phase error that
-//! grows with time), the harmonics (3ω, ω_a ± ω_b ± ω_c) and internal
-//! resonances among the modes that carry amplitude are not modelled;
+//! **Limits.** Not modelled: the second order of the cross terms and of
+//! the modes the own motion drives (0.04 % of δ₁ at 0.1 h, a phase error
+//! that grows with time), the harmonics (3ω, ω_a ± ω_b ± ω_c) and internal
+//! resonances among the modes that carry amplitude;
 //! `plate recommend` and docs/bench/model_levels.md measure the error
 //! against the level nonlinear. A mode whose stiffened ω_k² falls below a
 //! quarter of its value at rest (near buckling under the hub's loads) is
@@ -53,6 +56,16 @@ use nalgebra::{DMatrix, DVector, DVectorView, DVectorViewMut};
 /// shrinks the error of δ by about 2δ/ω (1e-2 at the paper's 0.1 h); a
 /// fixed count keeps the map smooth and the runs repeatable.
 const SWEEPS: usize = 4;
+
+/// The second order of each mode's own shift. For one Duffing oscillator
+/// released from rest at X, Lindstedt's series is
+/// Ω = ω (1 + ε − (7/12) ε² + …) with ε = 3βX²/(8ω²) (21/256 in
+/// μ = βX²/ω²); in the fundamental's amplitude a₁ = X (1 − μ/32) it reads
+/// −(5/12) ε². The amplitude here, the invariant of x and η̇/Ω, is X for a
+/// physical state at a turning point (the paper's start) and the
+/// fundamental's for the model's own harmonic states: with 7/12, a start
+/// from rest gets the nonlinear level's frequency to second order.
+const SECOND_ORDER: f64 = 7.0 / 12.0;
 
 /// The averaged von Kármán terms of one configuration (built once).
 #[derive(Clone, Debug)]
@@ -168,7 +181,9 @@ impl Averaged {
         s.d.gemv(1.0, &self.b, &s.a2, 0.0);
         for k in 0..self.len() {
             let w = s.w[k];
-            s.d[k] = if w > 0.0 { (0.5 * s.d[k] / w).max(-0.5 * w) } else { 0.0 };
+            // the self part's second order, −(7/12) δ_kk²/ω_k (Lindstedt)
+            let own = 0.5 * self.b[(k, k)] * s.a2[k] / w;
+            s.d[k] = if w > 0.0 { (0.5 * s.d[k] / w - SECOND_ORDER * own * own / w).max(-0.5 * w) } else { 0.0 };
         }
     }
 
@@ -291,28 +306,17 @@ mod tests {
         c
     }
 
-    /// The modal coordinates η = Φᵀ M q of `avg` along a free run of
-    /// `plate` at rest from q = Σ a_k φ_k, sampled every `dt` up to `t_end`.
-    fn free_run(plate: Plate, modes: &[(usize, f64)], t_end: f64, dt: f64) -> Vec<Vec<f64>> {
-        let avg_plate = Plate::new(&Config { level: Level::Averaged, ..plate.cfg.clone() });
-        let avg = avg_plate.averaged().unwrap();
-        let n = avg.len();
-        let mut q = vec![0.0; n];
-        for &(k, a) in modes {
-            for i in 0..n {
-                q[i] += a * avg.phi[(i, k)];
-            }
-        }
+    /// The modal coordinates η = Φᵀ M q (the modes of `avg`) along a free
+    /// run of `plate` at rest from q, sampled every `dt` up to `t_end`.
+    fn free_run(plate: Plate, avg: &super::Averaged, q: &[f64], t_end: f64, dt: f64) -> Vec<Vec<f64>> {
         let mut sim = Simulation::new(plate);
-        sim.reset(0.0, &q, &vec![0.0; n]);
-        let mut out = Vec::new();
-        let phit_m = avg.phit_m.clone();
+        sim.reset(0.0, q, &vec![0.0; q.len()]);
+        let mut eta = Vec::new();
         sim.advance_observed(&|_| (0.0, 0.0), t_end, u64::MAX, dt, dt, &mut |_, q, _| {
-            let eta = &phit_m * nalgebra::DVector::from_column_slice(q);
-            out.push(eta.iter().copied().collect());
+            eta.push((&avg.phit_m * nalgebra::DVector::from_column_slice(q)).iter().copied().collect());
         })
         .unwrap();
-        out
+        eta
     }
 
     /// Mean angular frequency (rad/s) of the signal from its zero crossings.
@@ -328,12 +332,12 @@ mod tests {
     }
 
     /// The shift of the first mode's frequency that the level nonlinear
-    /// shows in a free vibration at rest (zero crossings over 40 periods)
-    /// is the averaged δ₁ = B₁₁ A₁² / (2ω₁), alone and with the second
-    /// mode carrying amplitude (the cross term B₁₂), to 1.5 % (measured:
-    /// 0.1 %, 0.4 % and 0.8 %, the second-order part growing as A²): the
-    /// coefficients from the membrane energy against an integration of the
-    /// membrane force.
+    /// shows in a free vibration from rest (zero crossings over 40 periods)
+    /// is the averaged δ₁ of the start: alone at 0.05 h and 0.1 h to 0.1 %
+    /// (measured 0.013 % and 0.038 %: the own shift to second order), and
+    /// with the second mode carrying 0.1 h (the cross term B₁₂, first order
+    /// only) to 1.5 % (measured 0.78 %). The coefficients from the membrane
+    /// energy against an integration of the membrane force.
     #[test]
     fn frequency_shifts_match_free_vibrations_of_the_level_nonlinear() {
         let nl = Plate::new(&config(Level::Nonlinear, Method::Dop853, 1e-12));
@@ -344,28 +348,29 @@ mod tests {
         let unit = |k: usize| h / phi.column(k).amax();
         let dt = 2.0 * std::f64::consts::PI / w[0] / 64.0;
         let t_end = 40.0 * 2.0 * std::f64::consts::PI / w[0];
-        for (modes, label) in [
-            (vec![(0, 0.05 * unit(0))], "mode 1 alone at 0.05 h"),
-            (vec![(0, 0.1 * unit(0))], "mode 1 alone at 0.1 h"),
-            (vec![(0, 0.01 * unit(0)), (1, 0.1 * unit(1))], "mode 1 at 0.01 h, mode 2 at 0.1 h"),
+        for (modes, bound, label) in [
+            (vec![(0, 0.05 * unit(0))], 1e-3, "mode 1 alone at 0.05 h"),
+            (vec![(0, 0.1 * unit(0))], 1e-3, "mode 1 alone at 0.1 h"),
+            (vec![(0, 0.01 * unit(0)), (1, 0.1 * unit(1))], 0.015, "mode 1 at 0.01 h, mode 2 at 0.1 h"),
         ] {
-            let eta = free_run(nl.clone(), &modes, t_end, dt);
-            let x: Vec<f64> = eta.iter().map(|e| e[0]).collect();
-            let shift = frequency(&x, dt) - w[0];
             let mut q = vec![0.0; avg.len()];
             for &(k, a) in &modes {
                 for i in 0..q.len() {
                     q[i] += a * phi[(i, k)];
                 }
             }
+            let eta = free_run(nl.clone(), avg, &q, t_end, dt);
+            let x: Vec<f64> = eta.iter().map(|e| e[0]).collect();
+            let shift = frequency(&x, dt) - w[0];
             let mut s = avg_plate.scratch();
             let d = avg.shifts_at(&q, &vec![0.0; q.len()], 0.0, 0.0, &mut s.avg)[0];
             assert!(
-                shift > 0.0 && ((shift - d) / d).abs() < 0.015,
+                shift > 0.0 && ((shift - d) / d).abs() < bound,
                 "{label}: measured shift {shift} rad/s, averaged {d}"
             );
         }
     }
+
     /// w_probe every `dt` of a run of `cfg` from its start under `hub`.
     fn probe(cfg: &Config, hub: &dyn Fn(f64) -> (f64, f64), t_end: f64, dt: f64) -> Vec<f64> {
         let mut sim = Simulation::new(Plate::new(cfg));
@@ -391,7 +396,7 @@ mod tests {
     }
 
     /// The paper's spin-up with q₁(0) = 0.1 h over 0.2 s (300 periods of
-    /// the first mode): the level averaged stays within 1 % of the level
+    /// the first mode): the level averaged stays within 0.5 % of the level
     /// nonlinear where the stiffened level, without the 0.5 % frequency
     /// shift, is off by more than its own amplitude; its split flow (`auto`)
     /// and its equation integrated by DOP853 agree to 1e-6.
@@ -405,7 +410,7 @@ mod tests {
         let ode = probe(&paper_start(Level::Averaged, Method::Dop853, 1e-12), &hub, t_end, dt);
         let (e_st, e_av, e_split) = (max_diff(&st, &nl), max_diff(&split, &nl), max_diff(&split, &ode));
         assert!(e_st > 1.0, "stiffened against nonlinear: {e_st}");
-        assert!(e_av < 0.01, "averaged against nonlinear: {e_av}");
+        assert!(e_av < 0.005, "averaged against nonlinear: {e_av}");
         assert!(e_split < 1e-6, "split flow against the averaged equation: {e_split}");
     }
 
