@@ -13,7 +13,7 @@ targets in brackets):
     (`--outputs all`, one row per ms) at the default tolerances;
 (b) one 1 ms fmi2DoStep of the paper scene (q_start[1] = 0.1 h, spin-up
     inputs) at the levels stiffened and nonlinear (solver.method auto), for
-    both trees: work per step (ctypes SetReal + DoStep, and with GetReal of
+    both trees, and at the level averaged (this tree): work per step (ctypes SetReal + DoStep, and with GetReal of
     w_probe, tau_hub, J_eff, tau_state, minus the same loop on the
     rigid-level FMU) against fmpy's per-step overhead, a plain FMU2Slave
     loop of setReal/doStep/getReal on the rigid FMU minus the same calls
@@ -35,7 +35,15 @@ targets in brackets):
 (d) level nonlinear against the transverse mode count n = k² (k = 1 …
     --kmax), the scene of docs/bench/scaling.md (constant speed ω₁/3,
     every mode at 1e-3 h), DOP853 at rtol 1e-8: cost per simulated second
-    of both trees and its log-log slope over n >= 4 [<= 2].
+    of both trees and its log-log slope over n >= 4 [<= 2];
+(f) the level averaged (this tree only; docs/model.md §4.12): on the
+    scene of (a), the modelling error of w_probe against the level
+    nonlinear (DOP853 at rtol 1e-13) over the first 0.1, 0.5 and --t-end
+    s and the cost per simulated second, beside the levels stiffened and
+    nonlinear; on the scene of (d), its error against the nonlinear level
+    over (d)'s window and its cost per simulated second over 1 s with
+    1 ms outputs (the FMU's communication interval) against n, with the
+    log-log slope [<= 2]. Its 1 ms doStep is a row of (b).
 
 The baseline (--baseline, default the last commit before the condensed
 pair form) is checked out into a git worktree under --cache and built
@@ -57,6 +65,8 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_common as bc  # noqa: E402
@@ -263,6 +273,52 @@ def part_d(args, bins: dict, work: Path, log) -> dict:
     return {"t_end": args.scaling_t_end, "rows": rows, "slopes": slopes}
 
 
+def part_f(args, bins: dict, work: Path, log) -> dict:
+    exe = bins["this"]
+    cfg = {"level": "nonlinear", "initial": {"q": [0.1 * H] + [0.0] * 8}}
+    scene = {**PAPER, "t_end": args.t_end, "dt_out": 1e-3}
+    with Binary(exe):
+        ref = bc.run_plate(with_rtol(cfg, 1e-13, 1e-17), scene, work / "f_ref", args.timeout)
+    if not ref.get("ok"):
+        return {"error": "reference failed: " + ref.get("error", "")}
+    windows = [w for w in (0.1, 0.5) if w < scene["t_end"]] + [scene["t_end"]]
+    cases = [("averaged", "auto", None), ("averaged", "dop853", 1e-10), ("stiffened", "auto", None), ("nonlinear", "auto", None),
+             ("nonlinear", "dop853", 1e-3)]
+    runs = []
+    t_ref, w_ref = np.asarray(ref["data"]["t"]), np.asarray(ref["data"]["w_probe"])
+    for level, method, rtol in cases:
+        c = {**cfg, "level": level, "solver": {"method": method, **({"rtol": rtol} if rtol is not None else {})}}
+        with Binary(exe):
+            r = bc.measure(lambda: bc.run_plate(c, scene, work / f"f_{level}_{method}", args.timeout), args.repeats, 20.0)
+        row = {"level": level, "method": method, "rtol": rtol, "ok": bool(r.get("ok")),
+               "cost_per_s": r["run_s"] / scene["t_end"] if r.get("ok") else None, "steps": r.get("steps"), "rhs": r.get("nfev")}
+        if row["ok"]:
+            w = np.asarray(r["data"]["w_probe"])
+            row["errors"] = {f"{win:g}": float(np.max(np.abs(w - w_ref)[t_ref <= win + 1e-12]) / np.max(np.abs(w_ref))) for win in windows}
+        runs.append(row)
+        log(f"  (f) {level} {method} rtol {rtol}: errors {row.get('errors')}, {bc.fmt(row['cost_per_s'], '.3g')} s/s")
+    rows = []
+    for k in range(1, args.kmax + 1):
+        n = k * k
+        base = {"modes": {"transverse": [k, k]}, "initial": {"q": [1e-3 * H] * n}}
+        with Binary(exe):
+            w1 = bc.plate_modes({**base, "level": "nonlinear"}, 0.0, work)["frequencies"][0] / 3.0
+        short = {"profile": "constant", "omega": w1, "t_end": args.scaling_t_end, "dt_out": args.scaling_t_end / 10}
+        long = {"profile": "constant", "omega": w1, "t_end": 1.0, "dt_out": 1e-3}
+        with Binary(exe):
+            nl = bc.run_plate({**base, "level": "nonlinear", "solver": {"method": "dop853", "rtol": 1e-10}}, short, work / f"f_nl_{k}", args.timeout)
+            av = bc.run_plate({**base, "level": "averaged"}, short, work / f"f_av_{k}", args.timeout)
+            r = bc.measure(lambda: bc.run_plate({**base, "level": "averaged"}, long, work / f"f_avl_{k}", args.timeout), args.repeats, 20.0)
+        ok = bool(nl.get("ok") and av.get("ok") and r.get("ok"))
+        e = bc.rel_err(nl["data"]["t"], nl["data"]["w_probe"], av["data"]["t"], av["data"]["w_probe"]) if ok else None
+        row = {"n": n, "ok": ok, "error": e, "cost_per_s": r["run_s"] if r.get("ok") else None, "steps": r.get("steps"), "rhs": r.get("nfev")}
+        rows.append(row)
+        log(f"  (f) averaged n = {n}: error {bc.fmt(e, '.2e')} against nonlinear over {short['t_end']} s, {bc.fmt(row['cost_per_s'], '.3g')} s/s")
+    pts = [(r["n"], r["cost_per_s"]) for r in rows if r["ok"] and r["n"] >= 4]
+    slope = fit([math.log(p[0]) for p in pts], [math.log(p[1]) for p in pts]) if len(pts) >= 2 else None
+    return {"scene": scene, "runs": runs, "windows": windows, "scaling": rows, "scaling_t_end": args.scaling_t_end, "slope": slope}
+
+
 def fit(x: list[float], y: list[float]) -> float:
     """Least-squares slope of y against x."""
     mx, my = sum(x) / len(x), sum(y) / len(y)
@@ -274,7 +330,7 @@ def part_b(args, bins: dict, work: Path, log) -> dict:
     fmus = {}
     for name, exe in bins.items():
         with Binary(exe):
-            for level in ["stiffened", "nonlinear"]:
+            for level in ["stiffened", "nonlinear"] + (["averaged"] if name == "this" else []):
                 fmus[f"{level} {name}"] = bd.pack({"level": level}, work, f"b_{level}_{name}")
             if name == "this":
                 rigid = bd.pack({"level": "rigid"}, work, "b_rigid")
@@ -388,7 +444,8 @@ def write_md(doc: dict, path: Path) -> None:
             wo, wc = b["work_outputs_s"][k], b.get("work_c_s", {}).get(k)
             c_cols = f"{wc * 1e6:.2f} | {wc / ov:.3f}" if wc is not None else "– | –"
             L.append(f"| {k} | {w * 1e6:.2f} | {w / ov:.3f} | {wo * 1e6:.2f} | {wo / ov:.3f} | {c_cols} |")
-        L += ["", "Targets: stiffened ≤ 0.1 of the overhead; nonlinear ≤ 1 (stretch 0.1).", ""]
+        L += ["", "Targets: stiffened ≤ 0.1 of the overhead; nonlinear ≤ 1 (stretch 0.1, with the reduced level: the level averaged, "
+                  "whose modelling error is part (f)).", ""]
     c = doc.get("c", {})
     if "cost_per_s" in c:
         cp = c["cost_per_s"]
@@ -457,6 +514,28 @@ def write_md(doc: dict, path: Path) -> None:
         for name, sl in d["slopes"].items():
             L.append(f"- {name}: per simulated second **{sl['per_sim_s']:.2f}**, per rhs {sl['per_rhs']:.2f}")
         L.append("")
+    f = doc.get("f", {})
+    if "runs" in f:
+        wins = [f"{w:g}" for w in f["windows"]]
+        L += [f"## (f) the level averaged (docs/model.md §4.12) on the scene of (a)", "",
+              "Modelling error: max |w_probe − w_ref| / max |w_ref| over the first 0.1 s, 0.5 s and the whole window, against the level "
+              "nonlinear (DOP853 at rtol 1e-13); cost: `plate simulate`'s run time per simulated second (medians of the repeats).", "",
+              "| level | method | rtol | " + " | ".join(f"error to {w} s" for w in wins) + " | cost (s/s) | steps | rhs |",
+              "|---|---|---|" + "---|" * len(wins) + "---|---|---|"]
+        for r in f["runs"]:
+            rt = f"{r['rtol']:g}" if r["rtol"] is not None else "default"
+            errs = " | ".join(bc.fmt(r.get("errors", {}).get(w), ".2e") for w in wins)
+            L.append(f"| {r['level']} | {r['method']} | {rt} | {errs} | {bc.fmt(r['cost_per_s'], '.3g')} | {r['steps']} | {r['rhs']} |")
+        L += ["", f"The level averaged against the transverse mode count on the scene of (d): error against the level nonlinear (DOP853 at "
+                  f"rtol 1e-10) over {f['scaling_t_end']} s; cost per simulated second over 1 s with outputs every 1 ms.", "",
+              "| n | error | cost (s/s) | steps | rhs |", "|---|---|---|---|---|"]
+        for r in f["scaling"]:
+            L.append(f"| {r['n']} | {bc.fmt(r['error'], '.2e')} | {bc.fmt(r['cost_per_s'], '.3g')} | {r['steps']} | {r['rhs']} |")
+        if f.get("slope") is not None:
+            L += ["", f"Log–log slope of the cost per simulated second over n ≥ 4: **{f['slope']:.2f}** (target ≤ 2)."]
+        L.append("")
+    elif "error" in f:
+        L += ["## (f) the level averaged", "", "failed: " + f["error"], ""]
     path.write_text("\n".join(L))
 
 
@@ -475,7 +554,7 @@ def main(argv=None) -> int:
     ap.add_argument("--full-steps", type=int, default=30, help="1 ms doSteps per FMU in part (e)")
     ap.add_argument("--quick", action="store_true", help="t_end 0.2 s, three tolerances, 500 doSteps, one repeat, k ≤ 4")
     ap.add_argument("--out-dir", default=str(ROOT / "docs" / "bench"))
-    ap.add_argument("--only", default="abcde", help="parts to run (e.g. 'b'); the others are kept from --out-dir/nonlinear.json")
+    ap.add_argument("--only", default="abcdef", help="parts to run (e.g. 'b'); the others are kept from --out-dir/nonlinear.json")
     args = ap.parse_args(argv)
     if args.quick:
         args.t_end, args.steps, args.repeats, args.full_t_end, args.kmax = 0.2, 500, 1, 0.002, 4
@@ -490,7 +569,7 @@ def main(argv=None) -> int:
     cache.mkdir(parents=True, exist_ok=True)
     header = bc.machine_header("bench_nonlinear.py", sys.argv[1:] if argv is None else argv)
     bins = {"this": bc.plate_bin(), "baseline": build_baseline(args.baseline, cache, log)}
-    parts = {"a": part_a, "b": part_b, "c": part_c, "d": part_d, "e": part_e}
+    parts = {"a": part_a, "b": part_b, "c": part_c, "d": part_d, "e": part_e, "f": part_f}
     doc = {"header": header, "baseline": args.baseline}
     if set(args.only) != set(parts) and (out / "nonlinear.json").exists():
         old = json.loads((out / "nonlinear.json").read_text())

@@ -57,13 +57,13 @@ def scenes(quick: bool, work: Path) -> list[dict]:
     out = [
         {"name": "paper", "config": paper_cfg,
          "scene": {"profile": "spinup", "omega_s": 2 * math.pi, "t_ramp": 25.0, "t_end": 5.0 * f, "dt_out": 0.01},
-         "levels": "rigid,linear,stiffened,nonlinear", "reference": "nonlinear", "max_modes": 2 if quick else 3},
+         "levels": "rigid,linear,stiffened,averaged,nonlinear", "reference": "nonlinear", "max_modes": 2 if quick else 3},
         {"name": "fast", "config": paper_cfg,
          "scene": {"profile": "spinup", "omega_s": 0.5 * w1_paper, "t_ramp": 0.04, "t_end": 0.05 * (0.2 if quick else 1.0), "dt_out": 1e-4},
-         "levels": "rigid,linear,stiffened,nonlinear,full", "reference": "full", "max_modes": 2 if quick else 3},
+         "levels": "rigid,linear,stiffened,averaged,nonlinear,full", "reference": "full", "max_modes": 2 if quick else 3},
         {"name": "cfff", "config": cfff_cfg,
          "scene": {"profile": "spinup", "omega_s": 2.0 * w1_cfff, "t_ramp": 10.0, "t_end": 12.0 * f, "dt_out": 0.01},
-         "levels": "rigid,linear,stiffened,nonlinear", "reference": "nonlinear", "max_modes": 3 if quick else 4},
+         "levels": "rigid,linear,stiffened,averaged,nonlinear", "reference": "nonlinear", "max_modes": 3 if quick else 4},
     ]
     out[0]["omega_1"], out[1]["omega_1"], out[2]["omega_1"] = w1_paper, w1_paper, w1_cfff
     return out
