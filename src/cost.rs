@@ -482,7 +482,13 @@ pub const CLAMPED_POLY_WAVENUMBER: f64 = 0.8;
 /// The cost estimate of a configuration (no assembly; microseconds).
 pub fn estimate(cfg: &Config) -> Estimate {
     let s = Sizes::new(cfg);
-    let assembly = assembly_work(&s);
+    let mut assembly = assembly_work(&s);
+    let (mut retained, mut peak) = memory(&s);
+    if let Some((work, nl_peak)) = averaged_build(cfg, &s) {
+        assembly += work;
+        peak = peak.max(retained + nl_peak);
+        retained += 2.0 * (s.n3 * s.n3) as f64 + 8.0 * s.n3 as f64;
+    }
     let rhs = rhs_work(&s, cfg);
     let omega = omega_max(cfg);
     let method = crate::simulation::resolve_method(
@@ -499,7 +505,6 @@ pub fn estimate(cfg: &Config) -> Estimate {
         (Some(w), Some(c)) if w > 0.0 && s.nd > 0 => Some(c / w),
         _ => None,
     };
-    let (retained, peak) = memory(&s);
     Estimate {
         sizes: s,
         assembly,
@@ -511,6 +516,33 @@ pub fn estimate(cfg: &Config) -> Estimate {
         omega_max: omega,
         explicit_step_max,
     }
+}
+
+/// At the level averaged (`model::averaged`): the build of its
+/// coefficients, with `s` the sizes of its base level: the same
+/// configuration assembled at the level nonlinear (counted whole: the
+/// assembly is a copy there, counted again so the budget errs high) and
+/// n3² + n3 of that level's membrane evaluations for V4, and the entries
+/// alive while the nonlinear plate exists (its peak). `None` elsewhere.
+/// [`Progress`] reports the nonlinear plate's stages and one
+/// [`averaged_evaluation`] per membrane evaluation.
+pub(crate) fn averaged_build(cfg: &Config, s: &Sizes) -> Option<(Work, f64)> {
+    if cfg.level != Level::Averaged || s.nd == 0 {
+        return None;
+    }
+    let mut c = cfg.clone();
+    c.level = Level::Nonlinear;
+    let nl = Sizes::new(&c);
+    let n3 = s.n3 as f64;
+    Some((assembly_work(&nl) + rhs_work(&nl, &c) * (n3 * n3 + n3), memory(&nl).1))
+}
+
+/// One membrane evaluation of the level averaged's build (`cfg` at the
+/// level averaged): a right-hand side of the level nonlinear.
+pub(crate) fn averaged_evaluation(cfg: &Config) -> Work {
+    let mut c = cfg.clone();
+    c.level = Level::Nonlinear;
+    rhs_work(&Sizes::new(&c), &c)
 }
 
 /// All operations of the assembly, stage by stage as `Assembly::new` and
@@ -658,7 +690,12 @@ pub struct Progress<'a> {
 impl<'a> Progress<'a> {
     /// For the assembly of `cfg` with quadrature factor `factor`.
     pub fn new(cfg: &Config, factor: usize, hook: Option<&'a dyn Fn(f64)>) -> Progress<'a> {
-        let total_s = if hook.is_some() { assembly_work(&Sizes::with_quadrature(cfg, factor)).seconds() } else { 0.0 };
+        let total_s = if hook.is_some() {
+            let s = Sizes::with_quadrature(cfg, factor);
+            (assembly_work(&s) + averaged_build(cfg, &s).map_or(Work::other(0.0), |(w, _)| w)).seconds()
+        } else {
+            0.0
+        };
         Progress { hook, total_s, done_s: 0.0 }
     }
 

@@ -80,7 +80,7 @@ pub fn method_label(method: Method, level: Level) -> &'static str {
 /// at the level averaged: the map is exact for a mode alone, and its
 /// interplay with the hub's loads and the coupling of the modes grows
 /// with the turn.
-const SPLIT_MAX_TURN: f64 = 0.1;
+pub const SPLIT_MAX_TURN: f64 = 0.1;
 
 /// Observer of a torque-driven run: `(t, q, q̇, ω)` (s, m, m/s, rad/s).
 pub type TorqueObserver<'a> = dyn FnMut(f64, &[f64], &[f64], f64) + 'a;

@@ -116,8 +116,9 @@ impl Averaged {
     /// From the plate at its base level (stiffened: `p`, whose linear
     /// blocks give the hub's terms) and the same configuration at the level
     /// nonlinear (`nl`, whose membrane gives V4). `None` if M is not
-    /// positive definite or the modes are not finite.
-    pub(crate) fn build(p: &Plate, nl: &Plate) -> Option<Averaged> {
+    /// positive definite or the modes are not finite. `done(k)` is told of
+    /// every k membrane evaluations made (progress).
+    pub(crate) fn build(p: &Plate, nl: &Plate, done: &mut dyn FnMut(usize)) -> Option<Averaged> {
         let n = p.asm.n3;
         let l = p.lin.as_ref()?;
         let m = &p.md;
@@ -154,8 +155,10 @@ impl Averaged {
         let col = |k: usize, x: f64| -> Vec<f64> { phi.column(k).iter().map(|v| v * x).collect() };
         let add = |a: &[f64], b: &[f64], sb: f64| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x + sb * y).collect() };
         let own: Vec<f64> = (0..n).map(|k| v4(&col(k, scale[k]))).collect();
+        done(n);
         let mut b = DMatrix::zeros(n, n);
         for k in 0..n {
+            done(2 * k);
             b[(k, k)] = 3.0 * own[k] / scale[k].powi(4);
             for j in 0..k {
                 let (ck, cj) = (col(k, scale[k]), col(j, scale[j]));

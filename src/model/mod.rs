@@ -221,8 +221,12 @@ impl Plate {
             // counts of both levels are those of the in-plane fields)
             let mut c = cfg.clone();
             c.level = Level::Nonlinear;
-            let nl = Self::from_assembly(&c, p.asm.clone(), factor, &mut Progress::none())?;
-            p.avg = Some(Averaged::build(&p, &nl).ok_or(AssemblyError::NonFiniteMatrices)?);
+            let nl = Self::from_assembly(&c, p.asm.clone(), factor, progress)?;
+            let per = cost::averaged_evaluation(cfg);
+            p.avg = Some(
+                Averaged::build(&p, &nl, &mut |k| progress.add(per * k as f64))
+                    .ok_or(AssemblyError::NonFiniteMatrices)?,
+            );
         }
         Ok(p)
     }
