@@ -659,6 +659,49 @@ def case_rough_inputs(ctx):
     )
 
 
+# --------------------------------------------------------------------------- the level averaged, far out
+
+def case_averaged_far_out(ctx):
+    """The level averaged (docs/model.md §4.12) far outside its range, through 1 ms doSteps: the paper plate
+    released at q[1] = h (its first frequency then ~60 % above the linear one) under rough inputs, beside the
+    level nonlinear at the same inputs: the averaged terms must stay finite and keep the vibration's size (they
+    conserve each mode's amplitude), not its phase."""
+    t0 = time.perf_counter()
+    n = 40 if ctx.quick else 200
+    h = 1e-3
+    q0 = 0.02
+    profiles = {
+        "omega_dot square wave ±200 rad/s²": [(None, 200.0 if (k // 10) % 2 == 0 else -200.0) for k in range(n)],
+        "omega step 0 → 100 rad/s": [(0.0 if k < 10 else 100.0, 0.0) for k in range(n)],
+    }
+    out, all_ok = {}, True
+    for name, prof in profiles.items():
+        res, sts = {}, []
+        for level in ("averaged", "nonlinear"):
+            rows = []
+            with Instance(ctx.fmu({"level": level}), level) as inst:
+                _init(inst, {"q_start[1]": q0})
+                vr = inst.vr
+                for k, (w, wd) in enumerate(prof):
+                    inst.set_inputs(w, wd)
+                    sts.append(status_of(lambda: inst.slave.doStep(k * h, h)))
+                    rows.append(inst.slave.getReal([vr["w_probe"], vr["tau_hub"], vr["J_eff"]]))
+            res[level] = np.array(rows)
+        a, b = res["averaged"], res["nonlinear"]
+        peak_ratio = float(np.max(np.abs(a[:, 0])) / np.max(np.abs(b[:, 0])))
+        ok = all(st == OK for st in sts) and bool(np.all(np.isfinite(a))) and 0.9 < peak_ratio < 1.1
+        all_ok &= ok
+        out[name] = dict(ok=ok, peak_ratio=peak_ratio, peak_w=float(np.max(np.abs(b[:, 0]))))
+    fig = "; ".join(f"{k}: peak |w_probe| averaged / nonlinear {v['peak_ratio']:.3f}" for k, v in out.items())
+    return dict(
+        name="averaged_far_out", title="Level averaged far outside its range (A = h), rough inputs",
+        what=f'{{"level": "averaged"}} against {{"level": "nonlinear"}}, q[1](0) = {q0} m (= h), {n} doSteps of {h} s '
+             "under each input profile below",
+        criterion="every doStep fmi2OK, outputs finite, the peak of |w_probe| within 10 % of the nonlinear level's",
+        figure=fig, passed=bool(all_ok), wall_s=time.perf_counter() - t0, log=[], data=dict(profiles=out), plot=None,
+    )
+
+
 # --------------------------------------------------------------------------- communication step independence
 
 def case_step_independence(ctx):
@@ -1075,6 +1118,7 @@ CASES = {
     "jacobi_large_amplitude": (case_jacobi_large_amplitude, True),
     "full_long_steps": (case_full_long_steps, True),
     "full_exprk": (case_full_exprk, True),
+    "averaged_far_out": (case_averaged_far_out, True),
     "rough_inputs": (case_rough_inputs, True),
     "step_independence": (case_step_independence, True),
     "resonance": (case_resonance, True),

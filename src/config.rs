@@ -823,6 +823,8 @@ mod tests {
             (r#"{"hub":{"drive":"torque","J_rotor":1e300}}"#, "hub.J_rotor"),
             (r#"{"hub":{"drive":"torque","J_rotor":1},"solver":{"method":"cexp"}}"#, "solver.method"),
             (r#"{"hub":{"drive":"torque","J_rotor":1},"solver":{"method":"magnus"}}"#, "solver.method"),
+            (r#"{"level":"averaged","hub":{"drive":"torque","J_rotor":1}}"#, "hub.drive"),
+            (r#"{"level":"averaged","solver":{"method":"cexp"}}"#, "solver.method"),
             (r#"{"hub":{"drive":"current"}}"#, "hub.drive"),
             (r#"{"initial":{"omega":3}}"#, "initial.omega"),
             (r#"{"hub":{"drive":"torque","J_rotor":1},"initial":{"omega":1e9}}"#, "initial.omega"),

@@ -75,6 +75,14 @@ def test_full_level_exprk_follows_dop853_through_do_steps(ctx):
     assert r["passed"]
 
 
+def test_averaged_level_far_out_stays_finite_and_keeps_the_amplitude(ctx):
+    r = hc.case_averaged_far_out(ctx)
+    d = _show(r)
+    for name, v in d["profiles"].items():
+        assert 0.9 < v["peak_ratio"] < 1.1, (name, v)
+    assert r["passed"]
+
+
 def test_rough_inputs(ctx):
     r = hc.case_rough_inputs(ctx)
     d = _show(r)
