@@ -49,8 +49,8 @@
 //! quarter of its value at rest (near buckling under the hub's loads) is
 //! left uncorrected, and a softening shift is held at δ_k ≥ −ω_k/2.
 
-use super::Plate;
-use nalgebra::{DMatrix, DVector, DVectorView, DVectorViewMut};
+use super::{MatVec, Plate};
+use nalgebra::{DMatrix, DVector};
 
 /// Fixed-point sweeps of A_k² = x_k² + (η̇_k / (ω_k + δ_k))²: each
 /// shrinks the error of δ by about 2δ/ω (1e-2 at the paper's 0.1 h); a
@@ -71,10 +71,11 @@ const SECOND_ORDER: f64 = 7.0 / 12.0;
 #[derive(Clone, Debug)]
 pub(crate) struct Averaged {
     /// Φ (n × n): the mass-normalised modes of (K_b, M) at rest, by rising
-    /// frequency (1/√kg).
-    phi: DMatrix<f64>,
+    /// frequency (1/√kg); diagonal where M and K_b are (the paper's plate),
+    /// which [`MatVec`] uses.
+    phi: MatVec,
     /// Φᵀ M (√kg).
-    phit_m: DMatrix<f64>,
+    phit_m: MatVec,
     /// ω_k,0² (rad²/s²), φ_kᵀ(C + K_gc)φ_k (1), φ_kᵀ(E + K_ge)φ_k (s).
     w2: DVector<f64>,
     c: DVector<f64>,
@@ -170,7 +171,7 @@ impl Averaged {
         }
         let all = [&phi, &phit_m, &b].iter().all(|a| a.iter().all(|v| v.is_finite()))
             && [&w2, &c, &e, &bc, &be].iter().all(|a| a.iter().all(|v| v.is_finite()));
-        all.then_some(Averaged { phi, phit_m, w2, c, e, bc, be, b })
+        all.then(|| Averaged { phi: MatVec::new(phi), phit_m: MatVec::new(phit_m), w2, c, e, bc, be, b })
     }
 
     /// Number of modes.
@@ -193,8 +194,8 @@ impl Averaged {
     /// x = η − η_s, η̇ and ω_k at (q, q̇, Ω, Ω̇) into `s` (no δ).
     fn oscillation(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, s: &mut AvgScratch) {
         let n = self.len();
-        s.x.gemv(1.0, &self.phit_m, &DVectorView::from_slice(&q[..n], n), 0.0);
-        s.v.gemv(1.0, &self.phit_m, &DVectorView::from_slice(&qd[..n], n), 0.0);
+        self.phit_m.gemv(s.x.as_mut_slice(), 1.0, &q[..n], 0.0);
+        self.phit_m.gemv(s.v.as_mut_slice(), 1.0, &qd[..n], 0.0);
         let w2 = omega * omega;
         for k in 0..n {
             let wk2 = self.w2[k] + w2 * self.c[k] + omega_dot * self.e[k];
@@ -238,7 +239,7 @@ impl Averaged {
             s.t1[k] = -(2.0 * w + d) * d * s.x[k];
         }
         let n = self.len();
-        DVectorViewMut::from_slice(&mut qdd[..n], n).gemv(1.0, &self.phi, &s.t1, 1.0);
+        self.phi.gemv(&mut qdd[..n], 1.0, s.t1.as_slice(), 1.0);
     }
 
     /// Start of a split interval at (q, q̇) for the hub's (Ω, Ω̇): freezes
@@ -254,7 +255,7 @@ impl Averaged {
         }
         s.d_frozen.copy_from(&s.d);
         let n = self.len();
-        DVectorViewMut::from_slice(&mut qd[..n], n).gemv(1.0, &self.phi, &s.t1, 1.0);
+        self.phi.gemv(&mut qd[..n], 1.0, s.t1.as_slice(), 1.0);
         d_max
     }
 
@@ -278,8 +279,8 @@ impl Averaged {
             }
         }
         let n = self.len();
-        DVectorViewMut::from_slice(&mut q[..n], n).gemv(1.0, &self.phi, &s.t1, 1.0);
-        DVectorViewMut::from_slice(&mut qd[..n], n).gemv(1.0, &self.phi, &s.t2, 1.0);
+        self.phi.gemv(&mut q[..n], 1.0, s.t1.as_slice(), 1.0);
+        self.phi.gemv(&mut qd[..n], 1.0, s.t2.as_slice(), 1.0);
     }
 
     /// The frequency shifts δ_k (rad/s) at (q, q̇, Ω, Ω̇), by rising ω_k,0.
@@ -292,7 +293,7 @@ impl Averaged {
     /// The mode shapes at rest (columns, mass-normalised) and ω_k,0 (rad/s).
     #[cfg(test)]
     pub(crate) fn modes(&self) -> (&DMatrix<f64>, Vec<f64>) {
-        (&self.phi, self.w2.iter().map(|v| v.max(0.0).sqrt()).collect())
+        (&*self.phi, self.w2.iter().map(|v| v.max(0.0).sqrt()).collect())
     }
 }
 
@@ -316,7 +317,7 @@ mod tests {
         sim.reset(0.0, q, &vec![0.0; q.len()]);
         let mut eta = Vec::new();
         sim.advance_observed(&|_| (0.0, 0.0), t_end, u64::MAX, dt, dt, &mut |_, q, _| {
-            eta.push((&avg.phit_m * nalgebra::DVector::from_column_slice(q)).iter().copied().collect());
+            eta.push((&*avg.phit_m * nalgebra::DVector::from_column_slice(q)).iter().copied().collect());
         })
         .unwrap();
         eta
