@@ -267,3 +267,27 @@ def run_segment(inst: Instance, k0: int, k1: int, h: float, omega_s: float = 2.0
         s.doStep(t, (k + 1) * h - t)
         rows.append(s.getReal(vrs))
     return rows
+
+
+def state_round_trip(fmu: PackedFmu, inputs, outs: list[str], k_save: int, k_end: int, h: float = 1e-3):
+    """doSteps 0..k_save-1 with `inputs(k) -> (omega, omega_dot)`, fmi2GetFMUstate, the steps up to k_end, the
+    outputs `outs`; then fmi2SetFMUstate and the same steps again. Returns both output lists (bit for bit
+    equal when the state round trip is exact)."""
+    with Instance(fmu, "round_trip") as inst:
+        inst.init()
+        s = inst.slave
+
+        def run(k0: int, k1: int):
+            for k in range(k0, k1):
+                inst.set_inputs(*inputs(k))
+                s.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
+            return inst.get(outs)
+
+        run(0, k_save)
+        state = s.getFMUstate()
+        first = run(k_save, k_end)
+        s.setFMUstate(state)
+        again = run(k_save, k_end)
+        s.freeFMUstate(state)
+        s.terminate()
+    return first, again

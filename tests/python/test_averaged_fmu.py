@@ -8,9 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import fmpy
-from fmpy.fmi2 import FMU2Slave
-
-from fmu_util import pack_fmu
+from fmu_util import pack_fmu, state_round_trip
 
 H = 0.02
 START = {"initial": {"q": [0.1 * H] + [0.0] * 8}}
@@ -62,29 +60,8 @@ def test_model_exchange_integrates_the_same_model(plate, tmp_path):
 
 def test_averaged_fmu_state_round_trip_is_bit_for_bit(plate, tmp_path):
     fmu = pack_fmu(plate, {"level": "averaged", **START}, tmp_path, "state")
-    md = fmu.md
-    s = FMU2Slave(guid=md.guid, unzipDirectory=str(fmu.dir), modelIdentifier=md.coSimulation.modelIdentifier, instanceName="x")
-    s.instantiate()
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    s.exitInitializationMode()
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    outs = [vr["w_probe"], vr["q[1]"], vr["qd[1]"], vr["tau_hub"]]
-    h, u = 1e-3, _spinup(0.05)
-
-    def run(k0: int, k1: int):
-        for k in range(k0, k1):
-            s.setReal([vr["omega"], vr["omega_dot"]], [u["omega"][k], u["omega_dot"][k]])
-            s.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
-        return s.getReal(outs)
-
-    run(0, 10)
-    state = s.getFMUstate()
-    first = run(10, 30)
-    s.setFMUstate(state)
-    again = run(10, 30)
-    s.freeFMUstate(state)
-    s.terminate()
-    s.freeInstance()
+    u = _spinup(0.05)
+    first, again = state_round_trip(fmu, lambda k: (u["omega"][k], u["omega_dot"][k]), ["w_probe", "q[1]", "qd[1]", "tau_hub"],
+                                    10, 30)
     assert np.all(np.isfinite(first))
     assert first == again, f"{first} != {again}"

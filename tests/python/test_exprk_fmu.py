@@ -9,7 +9,7 @@ import numpy as np
 import fmpy
 from fmpy.fmi2 import FMU2Slave
 
-from fmu_util import pack_fmu
+from fmu_util import pack_fmu, state_round_trip
 
 H = 0.02
 SMALL = {"level": "full", "modes": {"transverse": [1, 1], "inplane": [2, 2]}}
@@ -58,24 +58,7 @@ def _slave(fmu):
 
 def test_exprk_fmu_state_round_trip_is_bit_for_bit(plate, tmp_path):
     fmu = pack_fmu(plate, _cfg("exprk", "given"), tmp_path, "state")
-    s, vr = _slave(fmu)
-    outs = [vr["w_probe"], vr["q[2]"], vr["qd[2]"]]
-    h = 1e-3
-
-    def run(k0: int, k1: int):
-        for k in range(k0, k1):
-            s.setReal([vr["omega"], vr["omega_dot"]], [40.0 * k * h, 40.0])
-            s.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
-        return s.getReal(outs)
-
-    run(0, 10)
-    state = s.getFMUstate()
-    first = run(10, 20)
-    s.setFMUstate(state)
-    again = run(10, 20)
-    s.freeFMUstate(state)
-    s.terminate()
-    s.freeInstance()
+    first, again = state_round_trip(fmu, lambda k: (40.0 * k * 1e-3, 40.0), ["w_probe", "q[2]", "qd[2]"], 10, 20)
     assert np.all(np.isfinite(first))
     assert first == again, f"{first} != {again}"
 
