@@ -24,7 +24,7 @@
 //! stiffened level's frequency at the hub's state (Rayleigh quotient in
 //! the modes at rest). With x_k = η_k − η_s,k, Ω_k = ω_k + δ_k and the
 //! amplitude A_k² = x_k² + (η̇_k / Ω_k)² (the invariant of the oscillation
-//! at Ω_k; two fixed-point sweeps from Ω = ω),
+//! at Ω_k; [`SWEEPS`] fixed-point sweeps from Ω = ω),
 //! `q̈ = q̈_stiffened − Φ [(Ω_k² − ω_k²) x_k]_k`.
 //! The stiffened level's linear flow stays exact (centrifugal and Euler
 //! stiffening, Coriolis, damping, the coupling of the modes); only the
@@ -185,9 +185,13 @@ impl Averaged {
         s.d.gemv(1.0, &self.b, &s.a2, 0.0);
         for k in 0..self.len() {
             let w = s.w[k];
-            // the self part's second order, −(7/12) δ_kk²/ω_k (Lindstedt)
-            let own = 0.5 * self.b[(k, k)] * s.a2[k] / w;
-            s.d[k] = if w > 0.0 { (0.5 * s.d[k] / w - SECOND_ORDER * own * own / w).max(-0.5 * w) } else { 0.0 };
+            s.d[k] = if w > 0.0 {
+                // the own shift's second order, −(7/12) δ_kk²/ω_k (Lindstedt)
+                let own = 0.5 * self.b[(k, k)] * s.a2[k] / w;
+                (0.5 * s.d[k] / w - SECOND_ORDER * own * own / w).max(-0.5 * w)
+            } else {
+                0.0
+            };
         }
     }
 

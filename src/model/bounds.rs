@@ -160,9 +160,11 @@ pub fn divergence_hint(cfg: &Config, omega: f64, omega_crit: f64) -> String {
         Level::Linear if omega_crit > 0.0 && omega >= omega_crit => format!(
             "; the linear level has no centrifugal stiffening and diverges above its first critical speed omega_1(0) = {omega_crit:.6e} rad/s (|omega| reached {omega:.6e} rad/s): a level from stiffened up keeps the stiffening"
         ),
-        Level::Stiffened if matches!(cfg.inplane(), Inplane::Fixed | Inplane::Immovable) => format!(
-            "; at level stiffened with the in-plane edges held ({}) the prestress softens the plate, which diverges above a critical speed below omega_1(0) = {omega_crit:.6e} rad/s (|omega| reached {omega:.6e} rad/s; `plate campbell` shows where), and only the nonlinear levels bound the motion",
-            cfg.inplane().name()
+        Level::Stiffened | Level::Averaged if matches!(cfg.inplane(), Inplane::Fixed | Inplane::Immovable) => format!(
+            "; at level {} with the in-plane edges held ({}) the prestress softens the plate, which diverges above a critical speed below omega_1(0) = {omega_crit:.6e} rad/s (|omega| reached {omega:.6e} rad/s; `plate campbell` shows where), and only the nonlinear levels bound the motion{}",
+            cfg.level.name(),
+            cfg.inplane().name(),
+            if cfg.level == Level::Averaged { " (the averaged terms leave a mode near buckling uncorrected)" } else { "" }
         ),
         _ => String::new(),
     }
@@ -172,6 +174,18 @@ pub fn divergence_hint(cfg: &Config, omega: f64, omega_crit: f64) -> String {
 mod tests {
     use super::*;
     use crate::config::Config;
+
+    /// The divergence hint names the level, and at averaged why its terms
+    /// do not bound a buckling mode.
+    #[test]
+    fn divergence_hint_names_the_condensed_level() {
+        for (level, extra) in [(crate::config::Level::Stiffened, false), (crate::config::Level::Averaged, true)] {
+            let cfg = Config { level, ..Config::default() };
+            let h = divergence_hint(&cfg, 1400.0, 1544.8);
+            assert!(h.contains(&format!("at level {} with the in-plane edges held", level.name())), "{h}");
+            assert_eq!(h.contains("uncorrected"), extra, "{h}");
+        }
+    }
 
     #[test]
     fn paper_plate_bounds_follow_from_the_material_and_size() {
