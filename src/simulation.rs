@@ -288,8 +288,10 @@ impl Simulation {
     }
 
     /// The split flow of the level averaged to t_end (see [`Simulation`]),
-    /// observing on the grid `t_first + k dt` when asked. On error the state
-    /// is the call's start (the step-size history is not).
+    /// observing on the grid `t_first + k dt` when asked. At most
+    /// `max_steps` intervals (each at least one step of the integrator),
+    /// and an interval must move t. On error the state is the call's start
+    /// (the step-size history is not).
     fn advance_split(
         &mut self,
         hub: &dyn Fn(f64) -> (f64, f64),
@@ -324,7 +326,13 @@ impl Simulation {
         let start = self.integ.stats();
         let mut t = t0;
         let mut fail = None;
+        let mut intervals = 0u64;
         while t < t_end {
+            if intervals >= max_steps {
+                fail = Some(IntegrationError::TooManySteps { t_reached: t, max_steps });
+                break;
+            }
+            intervals += 1;
             self.y_work.copy_from_slice(self.integ.y());
             let (w, wd) = hub(t);
             let (q, qd) = self.y_work.split_at_mut(nd);
@@ -338,9 +346,15 @@ impl Simulation {
                     observe_at = Some(to);
                 }
             }
-            if d_max > 0.0 && t + SPLIT_MAX_TURN / d_max < tb * (1.0 - 1e-12) {
+            if d_max > 0.0 && t + SPLIT_MAX_TURN / d_max < tb - 1e-12 * tb.abs() {
                 tb = t + SPLIT_MAX_TURN / d_max;
                 observe_at = None;
+            }
+            if !(tb > t) {
+                // a shift so large that the turn's interval is below the
+                // resolution of t
+                fail = Some(IntegrationError::StepSizeTooSmall { t, h: SPLIT_MAX_TURN / d_max });
+                break;
             }
             self.integ.set_y(&self.y_work);
             let used = {

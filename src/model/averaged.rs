@@ -474,4 +474,26 @@ mod tests {
             again.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
         );
     }
+    /// Absurd amplitudes end a split-flow call with an error and the state
+    /// of its start, never a hang: a shift whose 0.1 rad turn takes less
+    /// than the resolution of t is StepSizeTooSmall, more intervals than
+    /// `max_steps` TooManySteps.
+    #[test]
+    fn absurd_amplitudes_are_errors_not_hangs() {
+        use crate::integrators::IntegrationError;
+        let hub = |_: f64| (0.0, 0.0);
+        for (q1, t0, max_steps, tiny_step) in [(1e6, 1.0, 1000, true), (0.2, 0.0, 100, false)] {
+            let mut sim = Simulation::new(Plate::new(&config(Level::Averaged, Method::Auto, 1e-8)));
+            let mut q = vec![0.0; 9];
+            q[0] = q1;
+            sim.reset(t0, &q, &[0.0; 9]);
+            let r = sim.advance(&hub, t0 + 1e-3, max_steps);
+            match (r, tiny_step) {
+                (Err(IntegrationError::StepSizeTooSmall { .. }), true)
+                | (Err(IntegrationError::TooManySteps { .. }), false) => {}
+                (r, _) => panic!("q1 = {q1}: {r:?}"),
+            }
+            assert_eq!((sim.t(), sim.q()[0], sim.qd()[0]), (t0, q1, 0.0), "the state of the call's start");
+        }
+    }
 }
