@@ -19,7 +19,9 @@
 // `!(x > 0.0)` is used on purpose: it is also true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use super::rk_common::{eval, initial_step, on_grid, report_step, step_too_small, Controller, Observer, ERR_OLD_MIN};
+use super::rk_common::{
+    accept_step, eval, initial_step, on_grid, reject_step, report_step, Controller, Observer, ERR_OLD_MIN,
+};
 use super::state::{guarded_call, Rollback, SavedErk, SavedIntegrator, StepState};
 use super::{IntegrationError, Integrator, Observations, OdeSystem, Tolerances};
 use std::marker::PhantomData;
@@ -289,20 +291,7 @@ impl<M: RkTableau> ExplicitRk<M> {
             let err = self.trial_step(sys, h, t_new)?;
             n_steps += 1;
             if err <= 1.0 {
-                self.state.stats.steps_accepted += 1;
-                let mut h_new = h * self.ctrl.accept_factor(err, self.err_old);
-                if rejected {
-                    h_new = h_new.min(h);
-                }
-                if last && h < self.state.h {
-                    // shortened final step: keep the unshortened proposal
-                    // (unless this step suggests a larger one) and the
-                    // controller memory for the next call
-                    self.state.h = self.state.h.max(h_new);
-                } else {
-                    self.state.h = h_new;
-                    self.err_old = err.max(ERR_OLD_MIN);
-                }
+                accept_step(&mut self.state, &self.ctrl, &mut self.err_old, (h, err, rejected, last), |_, p| p);
                 let dense = M::DENSE.is_empty()
                     || self.always_dense
                     || obs.as_ref().is_some_and(|(g, _)| g.peek().is_some_and(|tk| last || tk < t_new));
@@ -318,12 +307,8 @@ impl<M: RkTableau> ExplicitRk<M> {
                 }
                 rejected = false;
             } else {
-                self.state.stats.steps_rejected += 1;
                 rejected = true;
-                self.state.h = h * self.ctrl.reject_factor(err);
-                if step_too_small(self.state.t, self.state.h) {
-                    return Err(IntegrationError::StepSizeTooSmall { t: self.state.t, h: self.state.h });
-                }
+                reject_step(&mut self.state, &self.ctrl, h, err, |p| p)?;
             }
         }
     }

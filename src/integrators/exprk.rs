@@ -93,7 +93,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use super::dense;
-use super::rk_common::{on_grid, report_step, step_too_small, wrms_norm, Controller, Observer, ERR_OLD_MIN};
+use super::rk_common::{accept_step, on_grid, reject_step, report_step, wrms_norm, Controller, Observer, ERR_OLD_MIN};
 use super::state::{guarded_call, Rollback, SavedErk, SavedIntegrator, StepState};
 use super::{IntegrationError, Integrator, Observations, OdeSystem, Tolerances};
 use crate::sparsity::components;
@@ -762,17 +762,7 @@ impl ExpRk {
             let err = self.trial_step(sys, h, t_new)?;
             n_steps += 1;
             if err <= 1.0 {
-                self.state.stats.steps_accepted += 1;
-                let mut h_new = h * self.ctrl.accept_factor(err, self.err_old);
-                if rejected {
-                    h_new = h_new.min(h);
-                }
-                if last && h < self.state.h {
-                    self.state.h = next_length(self.state.h, self.state.h.max(h_new));
-                } else {
-                    self.state.h = next_length(h, h_new);
-                    self.err_old = err.max(ERR_OLD_MIN);
-                }
+                accept_step(&mut self.state, &self.ctrl, &mut self.err_old, (h, err, rejected, last), next_length);
                 self.state.h = self.state.h.min(self.h_cap);
                 let t0 = self.state.t;
                 let observe_inside = obs.as_ref().is_some_and(|(g, _)| g.peek().is_some_and(|tk| tk < t_new));
@@ -810,12 +800,8 @@ impl ExpRk {
                 }
                 rejected = false;
             } else {
-                self.state.stats.steps_rejected += 1;
                 rejected = true;
-                self.state.h = quantized(h * self.ctrl.reject_factor(err));
-                if step_too_small(self.state.t, self.state.h) {
-                    return Err(IntegrationError::StepSizeTooSmall { t: self.state.t, h: self.state.h });
-                }
+                reject_step(&mut self.state, &self.ctrl, h, err, quantized)?;
             }
         }
     }

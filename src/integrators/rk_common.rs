@@ -8,7 +8,7 @@
 // `!(x > 0.0)` is used on purpose: it is also true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use super::{IntegrationError, Observations, OdeSystem, Stats, Tolerances};
+use super::{IntegrationError, Observations, OdeSystem, Stats, StepState, Tolerances};
 
 /// Weighted RMS norm `sqrt(1/n Σ (e_i / (atol + rtol·max(|a_i|, |b_i|)))²)`.
 #[inline]
@@ -89,6 +89,51 @@ impl Controller {
     pub(crate) fn reject_factor(&self, err: f64) -> f64 {
         (SAFETY * err.powf(-self.alpha)).clamp(self.fac_min, 1.0)
     }
+}
+
+/// After an accepted step of length `h` with error norm `err`: counted, and
+/// the next proposal `state.h` from the PI factor (capped at h right after
+/// a rejection) through `shape(base, proposal)`, the lengths a method takes
+/// (the proposal itself, or exprk's quantized lengths from `base`). A
+/// shortened final step (`last`, h below the proposal) keeps the
+/// unshortened proposal unless this step suggests a larger one, and keeps
+/// the controller's memory `err_old` for the next call.
+pub(crate) fn accept_step(
+    state: &mut StepState,
+    ctrl: &Controller,
+    err_old: &mut f64,
+    (h, err, rejected, last): (f64, f64, bool, bool),
+    shape: impl Fn(f64, f64) -> f64,
+) {
+    state.stats.steps_accepted += 1;
+    let mut h_new = h * ctrl.accept_factor(err, *err_old);
+    if rejected {
+        h_new = h_new.min(h);
+    }
+    if last && h < state.h {
+        state.h = shape(state.h, state.h.max(h_new));
+    } else {
+        state.h = shape(h, h_new);
+        *err_old = err.max(ERR_OLD_MIN);
+    }
+}
+
+/// After a rejected step of length `h` with error norm `err` (> 1):
+/// counted, and the retry's length `shape(h · reject factor)`; an error if
+/// it falls below the round-off limit.
+pub(crate) fn reject_step(
+    state: &mut StepState,
+    ctrl: &Controller,
+    h: f64,
+    err: f64,
+    shape: impl Fn(f64) -> f64,
+) -> Result<(), IntegrationError> {
+    state.stats.steps_rejected += 1;
+    state.h = shape(h * ctrl.reject_factor(err));
+    if step_too_small(state.t, state.h) {
+        return Err(IntegrationError::StepSizeTooSmall { t: state.t, h: state.h });
+    }
+    Ok(())
 }
 
 /// True if `h` is below the round-off limit at time `t`.
