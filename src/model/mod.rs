@@ -64,6 +64,8 @@ pub fn modal_labels(cfg: &Config) -> Vec<String> {
 pub struct Plate {
     pub cfg: Config,
     pub asm: Assembly,
+    /// The level the matrices and outputs are built for, `cfg.level.base()`:
+    /// stiffened at the level averaged, whose own terms are `avg`.
     pub level: Level,
     /// Dynamic degrees of freedom (length of q).
     pub nd: usize,
