@@ -85,8 +85,13 @@ const TORQUE_SAMPLES: [(f64, f64, f64, f64, f64); 3] =
 ///   nominals), J_eff on q (J(q) − cᵀM⁻¹c; it does not move over a scale
 ///   even at 100 nominals, where second-order terms in q are ~1e-14);
 /// - nonlinear with the torque drive: J_eff on qd, through ω̇(x) alone (J_eff
-///   has no qd at fixed ω̇; ∂ω̇/∂qd is small at these states).
+///   has no qd at fixed ω̇; ∂ω̇/∂qd is small at these states);
+/// - averaged: J_eff on qd, through the slope of the averaged terms in ω̇,
+///   which goes through ω_k(ω̇) (the Rayleigh quotients e_k of the Euler
+///   stiffness, docs/model.md §4.12): 0 where they are, as on the SSSS
+///   plate of [`LEVELS`], whose J_eff is the stiffened level's.
 const UNRESOLVED: &[(&str, Option<bool>, u32, &str)] = &[
+    ("averaged", None, vr::J_EFF, "qd"),
     ("full", None, vr::TAU_HUB, "omega"),
     ("full", None, vr::TAU_STATE, "omega"),
     ("full", Some(true), vr::OMEGA_DOT, "omega"),

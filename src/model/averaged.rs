@@ -18,26 +18,32 @@
 //! Duffing oscillator released from rest at A, −(7/12) δ_kk²/ω_k
 //! ([`SECOND_ORDER`]); the cross terms are first order.
 //!
-//! **Equation.** Each mode oscillates about its quasi-static response to
-//! the hub's loads, η_s,k = g_k / ω_k² with g_k = −Ω² φ_kᵀ f_c − Ω̇ φ_kᵀ f_e,
-//! where ω_k² = ω_k,0² + Ω² φ_kᵀ(C + K_gc)φ_k + Ω̇ φ_kᵀ(E + K_ge)φ_k is the
-//! stiffened level's frequency at the hub's state (Rayleigh quotient in
-//! the modes at rest). With x_k = η_k − η_s,k, Ω_k = ω_k + δ_k and the
-//! amplitude A_k² = x_k² + (η̇_k / Ω_k)² (the invariant of the oscillation
-//! at Ω_k; [`SWEEPS`] fixed-point sweeps from Ω = ω),
-//! `q̈ = q̈_stiffened − Φ [(Ω_k² − ω_k²) x_k]_k`.
+//! **Equation.** With ω_k² = ω_k,0² + Ω² φ_kᵀ(C + K_gc)φ_k + Ω̇ φ_kᵀ(E + K_ge)φ_k
+//! the stiffened level's frequency at the hub's state (Rayleigh quotient in
+//! the modes at rest), Ω_k = ω_k + δ_k and the amplitude
+//! A_k² = η_k² + (η̇_k / Ω_k)² (the invariant of the oscillation at Ω_k;
+//! [`SWEEPS`] fixed-point sweeps from Ω = ω),
+//! `q̈ = q̈_stiffened − Φ [(Ω_k² − ω_k²) η_k]_k`.
 //! The stiffened level's linear flow stays exact (centrifugal and Euler
 //! stiffening, Coriolis, damping, the coupling of the modes); only the
 //! nonlinear correction uses the modes at rest and the diagonal of the
-//! hub's terms in them.
+//! hub's terms in them. A deflection the hub's loads hold, η_s,k = g_k/ω_k²
+//! with g_k = −Ω² φ_kᵀ f_c − Ω̇ φ_kᵀ f_e, counts as amplitude: the
+//! correction then gives ¾ of its von Kármán hardening (a Duffing term
+//! averaged at a turning point) and moves the mode's centre to
+//! η_c,k = ω_k² η_s,k / Ω_k². The correction sees Ω̇ only through ω_k, so
+//! J_eff stays the stiffened level's (the slope of τ in Ω̇,
+//! [`Averaged::add_accel_by_omega_dot`]).
 //!
 //! **Split flow.** Over an interval [t_a, t_b] with the amplitudes frozen
-//! at t_a, the correction is exact as a map: scale each mode's oscillating
-//! velocity by ω_k/Ω_k ([`Averaged::begin`]), advance the stiffened level,
-//! then rotate each (x_k, η̇_k/ω_k) by δ_k (t_b − t_a) and scale the
-//! velocity back by Ω_k/ω_k ([`Averaged::end`]): for one mode at constant
-//! hub speed that is the flow of η̈ = −Ω_k² x_k exactly, whatever the
-//! interval; what is not exact is the interplay with the hub's loads and
+//! at t_a, the correction is exact as a map: move each mode by
+//! −Δ_k = η_s,k − η_c,k and scale its velocity by ω_k/Ω_k
+//! ([`Averaged::begin`]), advance the stiffened level (which turns the mode
+//! about η_s,k at ω_k), then rotate each (η_k − η_s,k, η̇_k/ω_k) by
+//! δ_k (t_b − t_a), move it back by Δ_k and scale the velocity back by
+//! Ω_k/ω_k ([`Averaged::end`]): for one mode at constant hub speed that is
+//! the flow of η̈ = −Ω_k² (η_k − η_c,k) exactly, whatever the interval;
+//! what is not exact is the interplay with the hub's changing loads and
 //! the mode coupling over the interval, O(δ (t_b − t_a)) of them.
 //!
 //! **Limits.** Not modelled: the second order of the cross terms and of
@@ -91,8 +97,12 @@ pub(crate) struct Averaged {
 /// [`super::Scratch`].
 #[derive(Clone, Debug)]
 pub struct AvgScratch {
-    /// η, then x = η − η_s (m·√kg).
+    /// η (m·√kg).
     x: DVector<f64>,
+    /// The quasi-static response η_s of the stiffened level (m·√kg).
+    xs: DVector<f64>,
+    /// Δ_k = η_c,k − η_s,k frozen by [`Averaged::begin`] for [`Averaged::end`].
+    shift: DVector<f64>,
     /// η̇ (m·√kg/s).
     v: DVector<f64>,
     /// ω_k at the hub's state (rad/s); 0 where the mode is left uncorrected.
@@ -104,12 +114,30 @@ pub struct AvgScratch {
     d_frozen: DVector<f64>,
     t1: DVector<f64>,
     t2: DVector<f64>,
+    /// ∂/∂Ω̇ of ω_k, A², δ ([`Averaged::add_accel_by_omega_dot`]).
+    dw: DVector<f64>,
+    da2: DVector<f64>,
+    dd: DVector<f64>,
 }
 
 impl AvgScratch {
     pub(crate) fn new(n: usize) -> AvgScratch {
         let z = || DVector::zeros(n);
-        AvgScratch { x: z(), v: z(), w: z(), a2: z(), d: z(), d_frozen: z(), t1: z(), t2: z() }
+        AvgScratch {
+            x: z(),
+            xs: z(),
+            shift: z(),
+            v: z(),
+            w: z(),
+            a2: z(),
+            d: z(),
+            d_frozen: z(),
+            t1: z(),
+            t2: z(),
+            dw: z(),
+            da2: z(),
+            dd: z(),
+        }
     }
 }
 
@@ -195,7 +223,8 @@ impl Averaged {
         }
     }
 
-    /// x = η − η_s, η̇ and ω_k at (q, q̇, Ω, Ω̇) into `s` (no δ).
+    /// η, η̇, the stiffened level's quasi-static response η_s and ω_k at
+    /// (q, q̇, Ω, Ω̇) into `s` (no δ).
     fn oscillation(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, s: &mut AvgScratch) {
         let n = self.len();
         self.phit_m.gemv(s.x.as_mut_slice(), 1.0, &q[..n], 0.0);
@@ -205,9 +234,9 @@ impl Averaged {
             let wk2 = self.w2[k] + w2 * self.c[k] + omega_dot * self.e[k];
             if self.w2[k] > 0.0 && wk2 > 0.25 * self.w2[k] {
                 s.w[k] = wk2.sqrt();
-                s.x[k] += (w2 * self.bc[k] + omega_dot * self.be[k]) / wk2;
+                s.xs[k] = -(w2 * self.bc[k] + omega_dot * self.be[k]) / wk2;
             } else {
-                s.w[k] = 0.0;
+                (s.w[k], s.xs[k]) = (0.0, 0.0);
             }
         }
     }
@@ -246,36 +275,105 @@ impl Averaged {
         self.phi.gemv(&mut qdd[..n], 1.0, s.t1.as_slice(), 1.0);
     }
 
+    /// Adds ∂/∂Ω̇ of the averaged correction −Φ [(Ω_k² − ω_k²) x_k] at
+    /// (q, q̇, Ω, Ω̇) to `out` (m/s² per rad/s²): the tangent of
+    /// [`Averaged::add_accel`] carried through ω_k (η and η̇ do not depend on Ω̇) and
+    /// the same sweeps (exact, not a difference; a clamped δ_k has the
+    /// clamp's slope). No allocation.
+    pub(crate) fn add_accel_by_omega_dot(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        omega: f64,
+        omega_dot: f64,
+        s: &mut AvgScratch,
+        out: &mut [f64],
+    ) {
+        let n = self.len();
+        self.oscillation(q, qd, omega, omega_dot, s);
+        for k in 0..n {
+            // ω_k² = ω_k,0² + Ω² c_k + Ω̇ e_k; η, η̇ do not depend on Ω̇
+            s.dw[k] = if s.w[k] > 0.0 { 0.5 * self.e[k] / s.w[k] } else { 0.0 };
+        }
+        s.d.fill(0.0);
+        s.dd.fill(0.0);
+        for _ in 0..SWEEPS {
+            for k in 0..n {
+                let (w, v) = (s.w[k], s.v[k]);
+                if w > 0.0 {
+                    let big = w + s.d[k];
+                    s.a2[k] = s.x[k] * s.x[k] + (v / big).powi(2);
+                    s.da2[k] = -2.0 * v * v / (big * big * big) * (s.dw[k] + s.dd[k]);
+                } else {
+                    (s.a2[k], s.da2[k]) = (0.0, 0.0);
+                }
+            }
+            // the tangent of `shifts`: δ_k = ½(B A²)_k/ω_k − c o_k²/ω_k, o_k = ½ B_kk A_k²/ω_k
+            s.d.gemv(1.0, &self.b, &s.a2, 0.0);
+            s.dd.gemv(1.0, &self.b, &s.da2, 0.0);
+            for k in 0..n {
+                let (w, dw) = (s.w[k], s.dw[k]);
+                if w > 0.0 {
+                    let (sk, dsk) = (s.d[k], s.dd[k]);
+                    let bkk = self.b[(k, k)];
+                    let own = 0.5 * bkk * s.a2[k] / w;
+                    let down = 0.5 * bkk * (s.da2[k] / w - s.a2[k] * dw / (w * w));
+                    let raw = 0.5 * sk / w - SECOND_ORDER * own * own / w;
+                    let draw = 0.5 * dsk / w
+                        - 0.5 * sk * dw / (w * w)
+                        - SECOND_ORDER * (2.0 * own * down / w - own * own * dw / (w * w));
+                    (s.d[k], s.dd[k]) = if raw >= -0.5 * w { (raw, draw) } else { (-0.5 * w, -0.5 * dw) };
+                } else {
+                    (s.d[k], s.dd[k]) = (0.0, 0.0);
+                }
+            }
+        }
+        // t1_k = −(2ω_k + δ_k) δ_k η_k
+        for k in 0..n {
+            let (d, x, dw, dd) = (s.d[k], s.x[k], s.dw[k], s.dd[k]);
+            s.t1[k] = -((2.0 * dw + dd) * d + (2.0 * s.w[k] + d) * dd) * x;
+        }
+        self.phi.gemv(&mut out[..n], 1.0, s.t1.as_slice(), 1.0);
+    }
+
     /// Start of a split interval at (q, q̇) for the hub's (Ω, Ω̇): freezes
-    /// δ, scales each oscillating modal velocity by ω_k / Ω_k (in place).
+    /// δ and Δ_k = η_c,k − η_s,k = −(Ω_k² − ω_k²) η_s,k / Ω_k², moves each
+    /// mode by −Δ_k and scales its velocity by ω_k / Ω_k (in place).
     /// Returns the largest δ_k (rad/s).
-    pub(crate) fn begin(&self, q: &[f64], qd: &mut [f64], omega: f64, omega_dot: f64, s: &mut AvgScratch) -> f64 {
+    pub(crate) fn begin(&self, q: &mut [f64], qd: &mut [f64], omega: f64, omega_dot: f64, s: &mut AvgScratch) -> f64 {
         self.state(q, qd, omega, omega_dot, s);
         let mut d_max: f64 = 0.0;
         for k in 0..self.len() {
             let (w, d) = (s.w[k], s.d[k]);
-            s.t1[k] = if w > 0.0 { s.v[k] * (w / (w + d) - 1.0) } else { 0.0 };
+            if w > 0.0 {
+                let big = w + d;
+                s.shift[k] = -(2.0 * w + d) * d * s.xs[k] / (big * big);
+                s.t1[k] = s.v[k] * (w / big - 1.0);
+            } else {
+                (s.shift[k], s.t1[k]) = (0.0, 0.0);
+            }
             d_max = d_max.max(d.abs());
         }
         s.d_frozen.copy_from(&s.d);
         let n = self.len();
+        self.phi.gemv(&mut q[..n], -1.0, s.shift.as_slice(), 1.0);
         self.phi.gemv(&mut qd[..n], 1.0, s.t1.as_slice(), 1.0);
         d_max
     }
 
     /// End of a split interval of length `h` (s) at (q, q̇), the hub's
-    /// (Ω, Ω̇) at its end: each mode's (x_k, η̇_k/ω_k) rotated by δ_k h
-    /// (δ frozen by [`Averaged::begin`]), the velocity scaled by Ω_k / ω_k
-    /// (in place).
+    /// (Ω, Ω̇) at its end: each mode's (η_k − η_s,k, η̇_k/ω_k) rotated by
+    /// δ_k h, moved back by Δ_k (both frozen by [`Averaged::begin`]), the
+    /// velocity scaled by Ω_k / ω_k (in place).
     pub(crate) fn end(&self, q: &mut [f64], qd: &mut [f64], h: f64, omega: f64, omega_dot: f64, s: &mut AvgScratch) {
         self.oscillation(q, qd, omega, omega_dot, s);
         for k in 0..self.len() {
             let (w, d) = (s.w[k], s.d_frozen[k]);
             if w > 0.0 {
-                let (x, u) = (s.x[k], s.v[k] / w);
+                let (x, u) = (s.x[k] - s.xs[k], s.v[k] / w);
                 let (sn, cs) = (d * h).sin_cos();
                 let (x1, u1) = (x * cs + u * sn, u * cs - x * sn);
-                s.t1[k] = x1 - x;
+                s.t1[k] = x1 - x + s.shift[k];
                 s.t2[k] = u1 * (w + d) - s.v[k];
             } else {
                 s.t1[k] = 0.0;
@@ -425,13 +523,16 @@ mod tests {
     /// A hard spin-up from rest whose acceleration rises smoothly to
     /// 4000 rad/s² over 40 ms (ten periods of the first mode) and stays:
     /// a quasi-static deflection under the Euler load of 0.065 h and almost
-    /// no vibration. The averaged terms see the oscillation about the
-    /// quasi-static response only, so the level averaged stays with the
-    /// level stiffened (to 1e-5 of the peak; 9e-8 measured) through its
-    /// split flow and its equation; taken for an oscillation, the
-    /// deflection is off by 4e-3 and 7e-3.
+    /// no vibration, which the von Kármán terms harden (the level nonlinear
+    /// is 9.7e-3 of the peak off the level stiffened). The averaged terms
+    /// take the deflection for an amplitude and give ¾ of that hardening
+    /// (a Duffing term averaged at a turning point), so the level averaged
+    /// is 2.5e-3 off the level nonlinear (measured; bound 0.35 of the
+    /// stiffened level's miss), and the split flow follows the equation
+    /// (4.6e-5 measured) because it turns each mode about the centre the
+    /// equation has.
     #[test]
-    fn a_quasi_static_deflection_is_not_turned() {
+    fn a_quasi_static_deflection_is_hardened() {
         let (a, tr) = (4000.0, 0.04);
         let pi = std::f64::consts::PI;
         let hub = move |t: f64| {
@@ -443,12 +544,16 @@ mod tests {
         };
         let (t_end, dt) = (0.06, 1e-4);
         let st = probe(&config(Level::Stiffened, Method::Dop853, 1e-12), &hub, t_end, dt);
+        let nl = probe(&config(Level::Nonlinear, Method::Dop853, 1e-12), &hub, t_end, dt);
         let split = probe(&config(Level::Averaged, Method::Auto, 1e-10), &hub, t_end, dt);
         let ode = probe(&config(Level::Averaged, Method::Dop853, 1e-12), &hub, t_end, dt);
         let peak = st.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         assert!(peak > 0.05 * 0.02, "static deflection {peak} m");
-        assert!(max_diff(&split, &st) < 1e-5, "split flow: {}", max_diff(&split, &st));
-        assert!(max_diff(&ode, &st) < 1e-5, "equation: {}", max_diff(&ode, &st));
+        let miss = max_diff(&st, &nl);
+        assert!(miss > 5e-3, "the hardening of the level nonlinear: {miss}");
+        assert!(max_diff(&ode, &nl) < 0.35 * miss, "equation: {} (stiffened {miss})", max_diff(&ode, &nl));
+        assert!(max_diff(&split, &nl) < 0.35 * miss, "split flow: {} (stiffened {miss})", max_diff(&split, &nl));
+        assert!(max_diff(&split, &ode) < 2e-4, "split flow against the equation: {}", max_diff(&split, &ode));
     }
 
     /// A saved split-flow run continues bit for bit after a restore.
@@ -494,6 +599,62 @@ mod tests {
                 (r, _) => panic!("q1 = {q1}: {r:?}"),
             }
             assert_eq!((sim.t(), sim.q()[0], sim.qd()[0]), (t0, q1, 0.0), "the state of the call's start");
+        }
+    }
+
+    /// J_eff at the level averaged is the slope of τ in Ω̇: the analytic
+    /// value (the stiffened level's plus the tangent of the averaged terms)
+    /// against a 5-point difference of τ with a small step, where the
+    /// averaged terms change J_eff by far more than the bound (so a missing
+    /// or wrong tangent fails), on the paper's plate and on a cantilever
+    /// with a tilted axis (Coriolis, non-diagonal modes).
+    #[test]
+    fn averaged_j_eff_is_the_slope() {
+        use crate::model::outputs::OutputGroups;
+        for json in [
+            r#"{"level": "averaged"}"#,
+            r#"{"level": "averaged", "boundary": "cfff", "inplane": "root", "hub": {"R": 0.2, "theta": 0.7}, "modes": {"transverse": [3, 2]}}"#,
+        ] {
+            let c: Config = serde_json::from_str(json).unwrap();
+            let mut cs = c.clone();
+            cs.level = Level::Stiffened;
+            let (p, ps) = (Plate::new(&c), Plate::new(&cs));
+            let n = p.nd;
+            let (mut s, mut ss) = (p.scratch(), ps.scratch());
+            for (k, (om, omd)) in [(0.0, 0.0), (30.0, 400.0), (-60.0, -2e3), (100.0, 4e3)].into_iter().enumerate() {
+                let q: Vec<f64> = (0..n)
+                    .map(|i| {
+                        c.plate.h * (0.2 + 0.1 * k as f64) / (1.0 + i as f64) * if i % 2 == 0 { 1.0 } else { -1.0 }
+                    })
+                    .collect();
+                let qd: Vec<f64> = (0..n).map(|i| 50.0 * c.plate.h * (i as f64 - 0.5) * (1.0 + k as f64)).collect();
+                let analytic = p.outputs_in(&q, &qd, om, omd, OutputGroups::J_EFF, &mut s).j_eff;
+                let stiffened = ps.outputs_in(&q, &qd, om, omd, OutputGroups::J_EFF, &mut ss).j_eff;
+                let dw = 1e-3 * f64::max(f64::abs(omd), 1.0);
+                let t: Vec<f64> =
+                    [2.0, 1.0, -1.0, -2.0].iter().map(|m| p.torque(&q, &qd, om, omd + m * dw, &mut s).0).collect();
+                let slope = (-t[0] + 8.0 * t[1] - 8.0 * t[2] + t[3]) / (12.0 * dw);
+                let bound = 1e-7 * p.asm.j0;
+                println!(
+                    "{json} {om} {omd}: err {:e} diff {:e} j0 {}",
+                    (analytic - slope) / p.asm.j0,
+                    (analytic - stiffened) / p.asm.j0,
+                    p.asm.j0
+                );
+                assert!((analytic - slope).abs() < bound, "{json} ω {om} ω̇ {omd}: {analytic} vs {slope}");
+                let mut cn = c.clone();
+                cn.level = Level::Nonlinear;
+                let pn = Plate::new(&cn);
+                let mut sn = pn.scratch();
+                let nonlinear = pn.outputs_in(&q, &qd, om, omd, OutputGroups::J_EFF, &mut sn).j_eff;
+                // the level nonlinear's J_eff (measured ≤ 5.6e-3 off here, at
+                // 0.2–0.5 h; centred on the quasi-static response, the
+                // averaged terms' slope in Ω̇ put the paper plate's 80 % off)
+                assert!(
+                    (analytic - nonlinear).abs() < 1e-2 * nonlinear,
+                    "{json} ω {om} ω̇ {omd}: {analytic} vs nonlinear {nonlinear} (stiffened {stiffened})"
+                );
+            }
         }
     }
 }

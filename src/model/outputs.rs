@@ -57,7 +57,8 @@ impl OutputGroups {
     /// in-plane rates).
     pub const TORQUE: OutputGroups = OutputGroups(2);
     /// `j_eff`, `tau_state` (1 more torque evaluation at levels linear,
-    /// full, 4 more at nonlinear, none at rigid and stiffened).
+    /// full, 4 more at nonlinear, none at rigid and stiffened, the tangent
+    /// of its terms at averaged).
     pub const J_EFF: OutputGroups = OutputGroups(4);
     /// `kinetic`, `strain`, `jacobi`.
     pub const ENERGIES: OutputGroups = OutputGroups(8);
@@ -142,15 +143,10 @@ impl Plate {
                 let dw = omega_dot.abs().max(1.0);
                 o.j_eff = if self.nd == 0 {
                     self.asm.j0 // rigid: τ = J₀ ω̇ exactly
-                } else if self.level == Level::Stiffened
-                    && self.red.is_some()
-                    && self.lin.is_some()
-                    && self.avg.is_none()
-                {
+                } else if self.level == Level::Stiffened && self.red.is_some() && self.lin.is_some() {
                     // analytic, from the field state `torque` just left in s
-                    // (at the level averaged τ sees ω̇ also through the
-                    // averaged terms: the stencil below)
-                    self.j_eff_stiffened(q, omega, omega_dot, s)
+                    // (at the level averaged with the tangent of its terms)
+                    self.j_eff_stiffened(q, qd, omega, omega_dot, s)
                 } else if matches!(self.level, Level::Linear | Level::Full) {
                     // affine in ω̇: one difference is exact (up to round-off)
                     (self.torque(q, qd, omega, omega_dot + dw, s).0 - tau) / dw
@@ -172,16 +168,19 @@ impl Plate {
 
     /// ∂τ/∂ω̇ at the stiffened level, analytically. With the reduced
     /// coordinates qa = [q; ω²; ω̇], q̇a = [q̇; 2ωω̇; 0], q̈a = [q̈; 2ω̇²; 0]
-    /// and q̈ = q̈₀ + ω̇ a₁, a₁ = −(Ê q + b̂_e) (1/s²·m per rad/s²):
+    /// and ∂q̈/∂ω̇ = a₁ = −(Ê q + b̂_e) (1/s²·m per rad/s²; at the level
+    /// averaged plus the tangent of its terms,
+    /// `Averaged::add_accel_by_omega_dot`, which makes τ not polynomial in ω̇):
     /// τ = ω̇ J + ω J̇ + cᵀ q̈a with J = J₀ − 2 f_cᵀqa − qaᵀC qa,
     /// J̇ = −2 (f_c + C qa)ᵀ q̇a, c = f_e + G qa, so (L = index of ω̇,
     /// W = index of ω²)
     /// ∂τ/∂ω̇ = J + ω̇ ∂J + ω ∂J̇ + G[:, L]ᵀ q̈a + cᵀ [a₁; 4ω̇; 0],
     /// ∂J = −2 f_c,L − (C qa)_L − (Cᵀ qa)_L, ∂J̇ = −2 (2ω (f_c + C qa)_W + (Cᵀ q̇a)_L).
-    /// Equal to the 5-point stencil of τ (cubic in ω̇) to round-off (test
-    /// `stiffened_j_eff_is_the_stencil`); s.qa, s.qda, s.qdda must hold the
+    /// Equal to the 5-point stencil of τ (cubic in ω̇ at the stiffened level)
+    /// to round-off (tests `stiffened_j_eff_is_the_stencil`,
+    /// `averaged_j_eff_is_the_slope`); s.qa, s.qda, s.qdda must hold the
     /// field state at (q, q̇, ω, ω̇) (as `torque` leaves them). kg·m².
-    fn j_eff_stiffened(&self, q: &[f64], omega: f64, omega_dot: f64, s: &mut Scratch) -> f64 {
+    fn j_eff_stiffened(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, s: &mut Scratch) -> f64 {
         let a = &self.asm;
         let r = self.red.as_ref().unwrap();
         let l = self.lin.as_ref().unwrap();
@@ -205,6 +204,10 @@ impl Plate {
         let mut a1 = s.force.rows_mut(0, n3);
         a1.gemv(-1.0, &l.e, &DVectorView::from_slice(&q[..n3], n3), 0.0);
         a1.axpy(-1.0, &l.be, 1.0);
+        if let Some(av) = &self.avg {
+            av.add_accel_by_omega_dot(q, qd, omega, omega_dot, &mut s.avg, &mut s.force.as_mut_slice()[..n3]);
+        }
+        let a1 = s.force.rows(0, n3);
         let c_dqdda = t.rows(0, n3).dot(&a1) + t[iw] * 4.0 * omega_dot;
         j + omega_dot * dj + omega * djdot + dc_qdda + c_dqdda
     }

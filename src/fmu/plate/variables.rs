@@ -775,8 +775,9 @@ pub fn table(cfg: &Config, labels: &[String]) -> VariableTable<PlateFmu> {
             // and J_eff (docs/model.md §5.5, Plate::j_eff_stiffened) sees qd
             // and ω̇ only through C and G at the omega_dot index, 0 too
             "J_eff" if c.level == Level::Stiffened => q_states.iter().copied().chain([w]).collect(),
-            // averaged: the averaged terms in q̈ see qd (the amplitudes) and
-            // omega_dot (the quasi-static response), so the slope of τ does
+            // averaged: the slope in omega_dot of the averaged terms in q̈
+            // goes through ω_k(ω̇) and the amplitudes, so qd and omega_dot
+            // (0 where the Euler terms' Rayleigh quotients e_k are)
             "J_eff" if c.level == Level::Averaged => plate_states.iter().copied().chain([w, wd]).collect(),
             // nonlinear: the slope of τ in ω̇ (5-point stencil) has no qd
             // (τ is affine in qd there, its qd part cancels in the slope)
