@@ -35,16 +35,26 @@
 //! J_eff stays the stiffened level's (the slope of τ in Ω̇,
 //! [`Averaged::add_accel_by_omega_dot`]).
 //!
-//! **Split flow.** Over an interval [t_a, t_b] with the amplitudes frozen
-//! at t_a, the correction is exact as a map: move each mode by
-//! −Δ_k = η_s,k − η_c,k and scale its velocity by ω_k/Ω_k
-//! ([`Averaged::begin`]), advance the stiffened level (which turns the mode
-//! about η_s,k at ω_k), then rotate each (η_k − η_s,k, η̇_k/ω_k) by
-//! δ_k (t_b − t_a), move it back by Δ_k and scale the velocity back by
-//! Ω_k/ω_k ([`Averaged::end`]): for one mode at constant hub speed that is
-//! the flow of η̈ = −Ω_k² (η_k − η_c,k) exactly, whatever the interval;
-//! what is not exact is the interplay with the hub's changing loads and
-//! the mode coupling over the interval, O(δ (t_b − t_a)) of them.
+//! **Split flow.** Over an interval [t_a, t_b] the correction is
+//! composed with the stiffened flow as exact maps of its phase average
+//! about the stiffened level's centre ([`Averaged::split_state`]): along
+//! an oscillation x_k = η_k − η_s,k of invariant ρ_k the equation's
+//! amplitude is A_k² = η_s,k² + ρ_k² + 2 η_s,k x_k, so the correction
+//! −S_k(A²) η_k (S_k = Ω_k² − ω_k²) averages to a turning frequency
+//! Ω'_k² = ω_k² + S̄_k + 2 S'_k η_s,k² (S̄ at η_s² + ρ², S' = ∂S/∂A_k²) and a
+//! constant force that moves the centre by Δ_k = −g_k η_s,k. Frozen at
+//! t_a: move each mode by −Δ_k, scale its velocity by ω_k/Ω'_k, turn it by
+//! half of (Ω'_k − ω_k)(t_b − t_a) ([`Averaged::begin`]); advance the
+//! stiffened level (which turns the mode about η_s,k at ω_k); turn by the
+//! other half, move back by Δ_k at the end's η_s and scale the velocity
+//! back ([`Averaged::end`]). For one mode at constant hub speed that is
+//! the exact flow of the phase-averaged equation, whatever the interval;
+//! the interplay with the hub's changing loads and the mode coupling is
+//! O(δ (t_b − t_a)), and the half turns at both ends make it symmetric.
+//! Where η_s = 0 (the paper's scene) the phase average is the equation
+//! itself; under a large forced deflection the two differ by the harmonics
+//! the average drops (on the fast spin-up of docs/bench/model_levels.md
+//! the split flow is the closer of the two to the level nonlinear).
 //!
 //! **Limits.** Not modelled: the second order of the cross terms and of
 //! the modes the own motion drives (0.04 % of δ₁ at 0.1 h, a phase error
@@ -72,6 +82,13 @@ const SWEEPS: usize = 4;
 /// fundamental's for the model's own harmonic states: with 7/12, a start
 /// from rest gets the nonlinear level's frequency to second order.
 const SECOND_ORDER: f64 = 7.0 / 12.0;
+
+/// (x, u) turned by the angle a (rad): the phase of an oscillation
+/// x = A cos θ, u = −A sin θ advanced by a.
+fn turn(x: f64, u: f64, a: f64) -> (f64, f64) {
+    let (sn, cs) = a.sin_cos();
+    (x * cs + u * sn, u * cs - x * sn)
+}
 
 /// The averaged von Kármán terms of one configuration (built once).
 #[derive(Clone, Debug)]
@@ -101,8 +118,13 @@ pub struct AvgScratch {
     x: DVector<f64>,
     /// The quasi-static response η_s of the stiffened level (m·√kg).
     xs: DVector<f64>,
-    /// Δ_k = η_c,k − η_s,k frozen by [`Averaged::begin`] for [`Averaged::end`].
-    shift: DVector<f64>,
+    /// The split flow's ρ_k² (the invariant about η_s), its shift of the
+    /// turning frequency and its centre factor g_k (Δ_k = −g_k η_s,k), and
+    /// g frozen by [`Averaged::begin`] ([`Averaged::split_state`]).
+    rho2: DVector<f64>,
+    ds: DVector<f64>,
+    g: DVector<f64>,
+    g_frozen: DVector<f64>,
     /// η̇ (m·√kg/s).
     v: DVector<f64>,
     /// ω_k at the hub's state (rad/s); 0 where the mode is left uncorrected.
@@ -126,7 +148,10 @@ impl AvgScratch {
         AvgScratch {
             x: z(),
             xs: z(),
-            shift: z(),
+            rho2: z(),
+            ds: z(),
+            g: z(),
+            g_frozen: z(),
             v: z(),
             w: z(),
             a2: z(),
@@ -336,48 +361,118 @@ impl Averaged {
         self.phi.gemv(&mut out[..n], 1.0, s.t1.as_slice(), 1.0);
     }
 
+    /// ∂(Ω_k² − ω_k²)/∂A_k² of mode k at its ω_k = `w` and δ_k = `d`
+    /// (from [`Averaged::shifts`]; 0 where δ_k is held at −ω_k/2). 1/s² per
+    /// (m·√kg)².
+    fn shift_slope(&self, k: usize, w: f64, d: f64, a2: f64) -> f64 {
+        if d == -0.5 * w {
+            return 0.0;
+        }
+        let bkk = self.b[(k, k)];
+        let own = 0.5 * bkk * a2 / w;
+        let dd = 0.5 * bkk / w - SECOND_ORDER * 2.0 * own * (0.5 * bkk / w) / w;
+        2.0 * (w + d) * dd
+    }
+
+    /// The split flow's form of the equation at (q, q̇, Ω, Ω̇): each mode as
+    /// an oscillation x_k = η_k − η_s,k about the stiffened level's centre,
+    /// ρ_k² = x_k² + (η̇_k/Ω'_k)². With S_k(A²) = Ω_k² − ω_k² and
+    /// A_k² = η_s,k² + ρ_k² + 2 η_s,k x_k along it (the equation's
+    /// amplitude), the correction −S_k η_k averaged over the phase of x_k
+    /// is a turning frequency Ω'_k² = ω_k² + S̄_k + 2 S'_k η_s,k² and a
+    /// constant force −(S̄_k + S'_k ρ_k²) η_s,k, with S̄_k = S_k at
+    /// Ā_k² = η_s,k² + ρ_k² and S'_k = ∂S_k/∂A_k²: the oscillation turns
+    /// at Ω'_k about η_s,k + Δ_k, Δ_k = −g_k η_s,k,
+    /// g_k = (S̄_k + S'_k ρ_k²)/Ω'_k². Into s.ds (Ω'_k − ω_k), s.g, s.rho2,
+    /// by [`SWEEPS`] sweeps.
+    fn split_state(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, s: &mut AvgScratch) {
+        self.oscillation(q, qd, omega, omega_dot, s);
+        let n = self.len();
+        s.ds.fill(0.0);
+        s.g.fill(0.0);
+        for _ in 0..SWEEPS {
+            for k in 0..n {
+                if s.w[k] > 0.0 {
+                    let x = s.x[k] - s.xs[k];
+                    s.rho2[k] = x * x + (s.v[k] / (s.w[k] + s.ds[k])).powi(2);
+                    s.a2[k] = s.xs[k] * s.xs[k] + s.rho2[k];
+                } else {
+                    (s.rho2[k], s.a2[k]) = (0.0, 0.0);
+                }
+            }
+            self.shifts(s);
+            for k in 0..n {
+                let (w, d) = (s.w[k], s.d[k]);
+                if w > 0.0 {
+                    let sbar = (2.0 * w + d) * d;
+                    let slope = self.shift_slope(k, w, d, s.a2[k]);
+                    let big2 = (w * w + sbar + 2.0 * slope * s.xs[k] * s.xs[k]).max(0.25 * w * w);
+                    s.ds[k] = big2.sqrt() - w;
+                    s.g[k] = (sbar + slope * s.rho2[k]) / big2;
+                } else {
+                    (s.ds[k], s.g[k]) = (0.0, 0.0);
+                }
+            }
+        }
+    }
+
     /// Start of a split interval at (q, q̇) for the hub's (Ω, Ω̇): freezes
-    /// δ and Δ_k = η_c,k − η_s,k = −(Ω_k² − ω_k²) η_s,k / Ω_k², moves each
-    /// mode by −Δ_k and scales its velocity by ω_k / Ω_k (in place).
-    /// Returns the largest δ_k (rad/s).
-    pub(crate) fn begin(&self, q: &mut [f64], qd: &mut [f64], omega: f64, omega_dot: f64, s: &mut AvgScratch) -> f64 {
-        self.state(q, qd, omega, omega_dot, s);
-        let mut d_max: f64 = 0.0;
+    /// the split form ([`Averaged::split_state`]), asks `interval` for the
+    /// interval's length h given the largest Ω'_k − ω_k (rad/s), then moves
+    /// each mode by −Δ_k, scales its velocity by ω_k / Ω'_k and turns
+    /// (η_k − η_s,k, η̇_k/ω_k) by (Ω'_k − ω_k) h/2 (in place).
+    pub(crate) fn begin(
+        &self,
+        q: &mut [f64],
+        qd: &mut [f64],
+        omega: f64,
+        omega_dot: f64,
+        s: &mut AvgScratch,
+        interval: &mut dyn FnMut(f64) -> f64,
+    ) {
+        self.split_state(q, qd, omega, omega_dot, s);
+        let d_max = s.ds.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+        let h = interval(d_max);
         for k in 0..self.len() {
-            let (w, d) = (s.w[k], s.d[k]);
+            let (w, d) = (s.w[k], s.ds[k]);
             if w > 0.0 {
                 let big = w + d;
-                s.shift[k] = -(2.0 * w + d) * d * s.xs[k] / (big * big);
-                s.t1[k] = s.v[k] * (w / big - 1.0);
+                let shift = -s.g[k] * s.xs[k];
+                // after the move and the scaling: (x, u) about η_s in the
+                // frame that turns at ω_k
+                let (x, u) = (s.x[k] - shift - s.xs[k], s.v[k] / big);
+                let (x1, u1) = turn(x, u, 0.5 * d * h);
+                s.t1[k] = x1 - x - shift;
+                s.t2[k] = u1 * w - s.v[k];
             } else {
-                (s.shift[k], s.t1[k]) = (0.0, 0.0);
+                (s.t1[k], s.t2[k]) = (0.0, 0.0);
             }
-            d_max = d_max.max(d.abs());
         }
-        s.d_frozen.copy_from(&s.d);
+        s.d_frozen.copy_from(&s.ds);
+        s.g_frozen.copy_from(&s.g);
         let n = self.len();
-        self.phi.gemv(&mut q[..n], -1.0, s.shift.as_slice(), 1.0);
-        self.phi.gemv(&mut qd[..n], 1.0, s.t1.as_slice(), 1.0);
-        d_max
+        self.phi.gemv(&mut q[..n], 1.0, s.t1.as_slice(), 1.0);
+        self.phi.gemv(&mut qd[..n], 1.0, s.t2.as_slice(), 1.0);
     }
 
     /// End of a split interval of length `h` (s) at (q, q̇), the hub's
-    /// (Ω, Ω̇) at its end: each mode's (η_k − η_s,k, η̇_k/ω_k) rotated by
-    /// δ_k h, moved back by Δ_k (both frozen by [`Averaged::begin`]), the
-    /// velocity scaled by Ω_k / ω_k (in place).
+    /// (Ω, Ω̇) at its end: each mode's (η_k − η_s,k, η̇_k/ω_k) turned by the
+    /// other (Ω'_k − ω_k) h/2, moved back by Δ_k = −g_k η_s,k at the end's
+    /// η_s (Ω' and g frozen by [`Averaged::begin`]), the velocity scaled by
+    /// Ω'_k / ω_k (in place).
     pub(crate) fn end(&self, q: &mut [f64], qd: &mut [f64], h: f64, omega: f64, omega_dot: f64, s: &mut AvgScratch) {
         self.oscillation(q, qd, omega, omega_dot, s);
         for k in 0..self.len() {
             let (w, d) = (s.w[k], s.d_frozen[k]);
             if w > 0.0 {
+                let big = w + d;
+                let shift = -s.g_frozen[k] * s.xs[k];
                 let (x, u) = (s.x[k] - s.xs[k], s.v[k] / w);
-                let (sn, cs) = (d * h).sin_cos();
-                let (x1, u1) = (x * cs + u * sn, u * cs - x * sn);
-                s.t1[k] = x1 - x + s.shift[k];
-                s.t2[k] = u1 * (w + d) - s.v[k];
+                let (x1, u1) = turn(x, u, 0.5 * d * h);
+                s.t1[k] = x1 - x + shift;
+                s.t2[k] = u1 * big - s.v[k];
             } else {
-                s.t1[k] = 0.0;
-                s.t2[k] = 0.0;
+                (s.t1[k], s.t2[k]) = (0.0, 0.0);
             }
         }
         let n = self.len();
@@ -554,6 +649,31 @@ mod tests {
         assert!(max_diff(&ode, &nl) < 0.35 * miss, "equation: {} (stiffened {miss})", max_diff(&ode, &nl));
         assert!(max_diff(&split, &nl) < 0.35 * miss, "split flow: {} (stiffened {miss})", max_diff(&split, &nl));
         assert!(max_diff(&split, &ode) < 2e-4, "split flow against the equation: {}", max_diff(&split, &ode));
+    }
+
+    /// The fast spin-up of docs/bench/model_levels.md (to ω₁/2 in 40 ms from
+    /// q₁ = 0.1 h, a forced deflection of ~0.5 h) through 1 ms intervals,
+    /// far outside the weakly nonlinear range: the split flow, which turns
+    /// each mode about the stiffened level's centre with the phase average
+    /// of the correction, stays closer to the level nonlinear than the
+    /// level stiffened does (w_probe 0.16 against 0.77 of the peak,
+    /// measured; bound 0.3 of the stiffened level's miss). Turning the
+    /// oscillation about 0 with the amplitude's value at the interval's
+    /// start instead put it 1.5 off.
+    #[test]
+    fn the_split_flow_holds_a_fast_forced_spin_up() {
+        let scene = crate::hub::Scene::from_json(
+            r#"{"profile": "spinup", "omega_s": 772.3839658188832, "t_ramp": 0.04, "t_end": 0.05, "dt_out": 0.001}"#,
+        )
+        .unwrap();
+        let hub = |t: f64| scene.profile.eval(t);
+        let run = |level, method, rtol| probe(&paper_start(level, method, rtol), &hub, scene.t_end, scene.dt_out);
+        let nl = run(Level::Nonlinear, Method::Dop853, 1e-10);
+        let st = run(Level::Stiffened, Method::Auto, 1e-8);
+        let split = run(Level::Averaged, Method::Auto, 1e-8);
+        let miss = max_diff(&st, &nl);
+        assert!(miss > 0.5, "stiffened against nonlinear: {miss}");
+        assert!(max_diff(&split, &nl) < 0.3 * miss, "split flow: {} (stiffened {miss})", max_diff(&split, &nl));
     }
 
     /// A saved split-flow run continues bit for bit after a restore.
