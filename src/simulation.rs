@@ -336,28 +336,20 @@ impl Simulation {
             self.y_work.copy_from_slice(self.integ.y());
             let (w, wd) = hub(t);
             let (q, qd) = self.y_work.split_at_mut(nd);
+            let d_max = avg.begin(q, qd, w, wd, &mut self.scratch.avg);
             let mut tb = t_end;
             let mut observe_at = None;
-            let mut d_max = 0.0;
-            avg.begin(q, qd, w, wd, &mut self.scratch.avg, &mut |dm| {
-                d_max = dm;
-                if let Some((t_first, dt, _)) = &obs {
-                    let to = t_first + k * dt;
-                    if to <= t_end + 1e-12 * t_end.abs() {
-                        tb = to.min(t_end);
-                        observe_at = Some(to);
-                    }
+            if let Some((t_first, dt, _)) = &obs {
+                let to = t_first + k * dt;
+                if to <= t_end + 1e-12 * t_end.abs() {
+                    tb = to.min(t_end);
+                    observe_at = Some(to);
                 }
-                if dm > 0.0 && t + SPLIT_MAX_TURN / dm < tb - 1e-12 * tb.abs() {
-                    tb = t + SPLIT_MAX_TURN / dm;
-                    observe_at = None;
-                }
-                if tb > t {
-                    tb - t
-                } else {
-                    0.0
-                }
-            });
+            }
+            if d_max > 0.0 && t + SPLIT_MAX_TURN / d_max < tb - 1e-12 * tb.abs() {
+                tb = t + SPLIT_MAX_TURN / d_max;
+                observe_at = None;
+            }
             if !(tb > t) {
                 // a shift so large that the turn's interval is below the
                 // resolution of t

@@ -43,14 +43,14 @@
 //! −S_k(A²) η_k (S_k = Ω_k² − ω_k²) averages to a turning frequency
 //! Ω'_k² = ω_k² + S̄_k + 2 S'_k η_s,k² (S̄ at η_s² + ρ², S' = ∂S/∂A_k²) and a
 //! constant force that moves the centre by Δ_k = −g_k η_s,k. Frozen at
-//! t_a: move each mode by −Δ_k, scale its velocity by ω_k/Ω'_k, turn it by
-//! half of (Ω'_k − ω_k)(t_b − t_a) ([`Averaged::begin`]); advance the
-//! stiffened level (which turns the mode about η_s,k at ω_k); turn by the
-//! other half, move back by Δ_k at the end's η_s and scale the velocity
-//! back ([`Averaged::end`]). For one mode at constant hub speed that is
-//! the exact flow of the phase-averaged equation, whatever the interval;
-//! the interplay with the hub's changing loads and the mode coupling is
-//! O(δ (t_b − t_a)), and the half turns at both ends make it symmetric.
+//! t_a: move each mode by −Δ_k and scale its velocity by ω_k/Ω'_k
+//! ([`Averaged::begin`]); advance the stiffened level (which turns the mode
+//! about η_s,k at ω_k); turn (η_k − η_s,k, η̇_k/ω_k) by
+//! (Ω'_k − ω_k)(t_b − t_a), move it back by Δ_k at the end's η_s and scale
+//! the velocity back ([`Averaged::end`]). For one mode at constant hub
+//! speed that is the exact flow of the phase-averaged equation, whatever
+//! the interval; the interplay with the hub's changing loads and the mode
+//! coupling is O(δ (t_b − t_a)).
 //! Where η_s = 0 (the paper's scene) the phase average is the equation
 //! itself; under a large forced deflection the two differ by the harmonics
 //! the average drops (on the fast spin-up of docs/bench/model_levels.md
@@ -132,7 +132,8 @@ pub struct AvgScratch {
     a2: DVector<f64>,
     /// δ_k (rad/s).
     d: DVector<f64>,
-    /// δ_k frozen by [`Averaged::begin`] for [`Averaged::end`].
+    /// Ω'_k − ω_k of the split form frozen by [`Averaged::begin`] for
+    /// [`Averaged::end`] (rad/s).
     d_frozen: DVector<f64>,
     t1: DVector<f64>,
     t2: DVector<f64>,
@@ -417,33 +418,17 @@ impl Averaged {
     }
 
     /// Start of a split interval at (q, q̇) for the hub's (Ω, Ω̇): freezes
-    /// the split form ([`Averaged::split_state`]), asks `interval` for the
-    /// interval's length h given the largest Ω'_k − ω_k (rad/s), then moves
-    /// each mode by −Δ_k, scales its velocity by ω_k / Ω'_k and turns
-    /// (η_k − η_s,k, η̇_k/ω_k) by (Ω'_k − ω_k) h/2 (in place).
-    pub(crate) fn begin(
-        &self,
-        q: &mut [f64],
-        qd: &mut [f64],
-        omega: f64,
-        omega_dot: f64,
-        s: &mut AvgScratch,
-        interval: &mut dyn FnMut(f64) -> f64,
-    ) {
+    /// the split form ([`Averaged::split_state`]), moves each mode by −Δ_k
+    /// and scales its velocity by ω_k / Ω'_k (in place). Returns the
+    /// largest Ω'_k − ω_k (rad/s).
+    pub(crate) fn begin(&self, q: &mut [f64], qd: &mut [f64], omega: f64, omega_dot: f64, s: &mut AvgScratch) -> f64 {
         self.split_state(q, qd, omega, omega_dot, s);
         let d_max = s.ds.iter().fold(0.0f64, |m, d| m.max(d.abs()));
-        let h = interval(d_max);
         for k in 0..self.len() {
             let (w, d) = (s.w[k], s.ds[k]);
             if w > 0.0 {
-                let big = w + d;
-                let shift = -s.g[k] * s.xs[k];
-                // after the move and the scaling: (x, u) about η_s in the
-                // frame that turns at ω_k
-                let (x, u) = (s.x[k] - shift - s.xs[k], s.v[k] / big);
-                let (x1, u1) = turn(x, u, 0.5 * d * h);
-                s.t1[k] = x1 - x - shift;
-                s.t2[k] = u1 * w - s.v[k];
+                s.t1[k] = s.g[k] * s.xs[k];
+                s.t2[k] = s.v[k] * (w / (w + d) - 1.0);
             } else {
                 (s.t1[k], s.t2[k]) = (0.0, 0.0);
             }
@@ -453,12 +438,13 @@ impl Averaged {
         let n = self.len();
         self.phi.gemv(&mut q[..n], 1.0, s.t1.as_slice(), 1.0);
         self.phi.gemv(&mut qd[..n], 1.0, s.t2.as_slice(), 1.0);
+        d_max
     }
 
     /// End of a split interval of length `h` (s) at (q, q̇), the hub's
-    /// (Ω, Ω̇) at its end: each mode's (η_k − η_s,k, η̇_k/ω_k) turned by the
-    /// other (Ω'_k − ω_k) h/2, moved back by Δ_k = −g_k η_s,k at the end's
-    /// η_s (Ω' and g frozen by [`Averaged::begin`]), the velocity scaled by
+    /// (Ω, Ω̇) at its end: each mode's (η_k − η_s,k, η̇_k/ω_k) turned by
+    /// (Ω'_k − ω_k) h, moved back by Δ_k = −g_k η_s,k at the end's η_s (Ω'
+    /// and g frozen by [`Averaged::begin`]), the velocity scaled by
     /// Ω'_k / ω_k (in place).
     pub(crate) fn end(&self, q: &mut [f64], qd: &mut [f64], h: f64, omega: f64, omega_dot: f64, s: &mut AvgScratch) {
         self.oscillation(q, qd, omega, omega_dot, s);
@@ -468,7 +454,7 @@ impl Averaged {
                 let big = w + d;
                 let shift = -s.g_frozen[k] * s.xs[k];
                 let (x, u) = (s.x[k] - s.xs[k], s.v[k] / w);
-                let (x1, u1) = turn(x, u, 0.5 * d * h);
+                let (x1, u1) = turn(x, u, d * h);
                 s.t1[k] = x1 - x + shift;
                 s.t2[k] = u1 * big - s.v[k];
             } else {
