@@ -43,7 +43,11 @@ targets in brackets):
     nonlinear; on the scene of (d), its error against the nonlinear level
     over (d)'s window and its cost per simulated second over 1 s with
     1 ms outputs (the FMU's communication interval) against n, with the
-    log-log slope [<= 2]. Its 1 ms doStep is a row of (b).
+    log-log slope [<= 2]. Its 1 ms doStep is a row of (b);
+(g) the default atol (issue 12, item 2): on the scene of (a), level
+    nonlinear at its default rtol and method, atol from the default
+    1e-12 m up to 1e-7 h: error of w_probe against the reference of (a),
+    cost per simulated second, steps and rejected steps.
 
 The baseline (--baseline, default the last commit before the condensed
 pair form) is checked out into a git worktree under --cache and built
@@ -319,6 +323,29 @@ def part_f(args, bins: dict, work: Path, log) -> dict:
     return {"scene": scene, "runs": runs, "windows": windows, "scaling": rows, "scaling_t_end": args.scaling_t_end, "slope": slope}
 
 
+def part_g(args, bins: dict, work: Path, log) -> dict:
+    exe = bins["this"]
+    cfg = {"level": "nonlinear", "initial": {"q": [0.1 * H] + [0.0] * 8}}
+    scene = {**PAPER, "t_end": args.t_end, "dt_out": 1e-3}
+    with Binary(exe):
+        ref = bc.run_plate(with_rtol(cfg, 1e-13, 1e-17), scene, work / "g_ref", args.timeout)
+    if not ref.get("ok"):
+        return {"error": "reference failed: " + ref.get("error", "")}
+    runs = []
+    for atol in [1e-12, 1e-11 * H / 0.02, 1e-9 * H, 1e-8 * H, 1e-7 * H]:
+        c = {**cfg, "solver": {"atol": atol}}
+        with Binary(exe):
+            r = bc.measure(lambda: bc.run_plate(c, scene, work / f"g_{atol:g}", args.timeout), args.repeats, 20.0)
+        ok = bool(r.get("ok"))
+        e = bc.rel_err(ref["data"]["t"], ref["data"]["w_probe"], r["data"]["t"], r["data"]["w_probe"]) if ok else None
+        row = {"atol": atol, "ok": ok, "error": e, "cost_per_s": r["run_s"] / scene["t_end"] if ok else None,
+               "steps": r.get("steps"), "rejected": r.get("rejected"), "rhs": r.get("nfev")}
+        runs.append(row)
+        log(f"  (g) atol {atol:g}: error {bc.fmt(e, '.2e')}, {bc.fmt(row['cost_per_s'], '.3g')} s/s, "
+            f"{row['steps']} steps ({row['rejected']} rejected)")
+    return {"scene": scene, "h": H, "runs": runs}
+
+
 def fit(x: list[float], y: list[float]) -> float:
     """Least-squares slope of y against x."""
     mx, my = sum(x) / len(x), sum(y) / len(y)
@@ -536,6 +563,24 @@ def write_md(doc: dict, path: Path) -> None:
         L.append("")
     elif "error" in f:
         L += ["## (f) the level averaged", "", "failed: " + f["error"], ""]
+    g = doc.get("g", {})
+    if "runs" in g:
+        L += [f"## (g) the default atol on the scene of (a) (level nonlinear 3×3, its default rtol 1e-10 and method, first {g['scene']['t_end']} s)", "",
+              "Error as in (a); cost: `plate simulate`'s run time per simulated second (medians of the repeats).", "",
+              "| atol (m) | atol / h | error | cost (s/s) | steps | rejected | rhs |", "|---|---|---|---|---|---|---|"]
+        for r in g["runs"]:
+            L.append(f"| {r['atol']:.3g} | {r['atol'] / g['h']:.3g} | {bc.fmt(r['error'], '.2e')} | {bc.fmt(r['cost_per_s'], '.3g')} | "
+                     f"{r['steps']} | {r['rejected']} | {r['rhs']} |")
+        d = g["runs"][0]
+        if d["ok"] and d["steps"]:
+            L += ["", f"At the default atol {d['rejected'] / d['steps'] * 100:.1f} % of the steps are rejected."]
+            for r in g["runs"][1:]:
+                if r["ok"] and r["cost_per_s"] and d["error"]:
+                    L.append(f"atol = {r['atol'] / g['h']:.3g} h: {d['cost_per_s'] / r['cost_per_s']:.2f}× cheaper than the default "
+                             f"for {r['error'] / d['error']:.3g}× its error.")
+        L.append("")
+    elif "error" in g:
+        L += ["## (g) the default atol", "", "failed: " + g["error"], ""]
     path.write_text("\n".join(L))
 
 
@@ -554,7 +599,7 @@ def main(argv=None) -> int:
     ap.add_argument("--full-steps", type=int, default=30, help="1 ms doSteps per FMU in part (e)")
     ap.add_argument("--quick", action="store_true", help="t_end 0.2 s, three tolerances, 500 doSteps, one repeat, k ≤ 4")
     ap.add_argument("--out-dir", default=str(ROOT / "docs" / "bench"))
-    ap.add_argument("--only", default="abcdef", help="parts to run (e.g. 'b'); the others are kept from --out-dir/nonlinear.json")
+    ap.add_argument("--only", default="abcdefg", help="parts to run (e.g. 'b'); the others are kept from --out-dir/nonlinear.json")
     args = ap.parse_args(argv)
     if args.quick:
         args.t_end, args.steps, args.repeats, args.full_t_end, args.kmax = 0.2, 500, 1, 0.002, 4
@@ -569,7 +614,7 @@ def main(argv=None) -> int:
     cache.mkdir(parents=True, exist_ok=True)
     header = bc.machine_header("bench_nonlinear.py", sys.argv[1:] if argv is None else argv)
     bins = {"this": bc.plate_bin(), "baseline": build_baseline(args.baseline, cache, log)}
-    parts = {"a": part_a, "b": part_b, "c": part_c, "d": part_d, "e": part_e, "f": part_f}
+    parts = {"a": part_a, "b": part_b, "c": part_c, "d": part_d, "e": part_e, "f": part_f, "g": part_g}
     doc = {"header": header, "baseline": args.baseline}
     if set(args.only) != set(parts) and (out / "nonlinear.json").exists():
         old = json.loads((out / "nonlinear.json").read_text())

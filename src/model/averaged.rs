@@ -68,7 +68,7 @@
 use super::{MatVec, Plate};
 use nalgebra::{DMatrix, DVector};
 
-/// Fixed-point sweeps of A_k² = x_k² + (η̇_k / (ω_k + δ_k))²: each
+/// Fixed-point sweeps of A_k² = η_k² + (η̇_k / (ω_k + δ_k))²: each
 /// shrinks the error of δ by about 2δ/ω (1e-2 at the paper's 0.1 h); a
 /// fixed count keeps the map smooth and the runs repeatable.
 const SWEEPS: usize = 4;
@@ -268,7 +268,7 @@ impl Averaged {
     }
 
     /// [`Averaged::oscillation`], then A² and δ by [`SWEEPS`] sweeps of
-    /// A_k² = x_k² + (η̇_k / (ω_k + δ_k))².
+    /// A_k² = η_k² + (η̇_k / (ω_k + δ_k))².
     fn state(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, s: &mut AvgScratch) {
         self.oscillation(q, qd, omega, omega_dot, s);
         s.d.fill(0.0);
@@ -281,7 +281,7 @@ impl Averaged {
         }
     }
 
-    /// Adds the averaged correction −Φ [(Ω_k² − ω_k²) x_k] to `qdd` (m/s²).
+    /// Adds the averaged correction −Φ [(Ω_k² − ω_k²) η_k] to `qdd` (m/s²).
     /// No allocation.
     pub(crate) fn add_accel(
         &self,
@@ -301,7 +301,7 @@ impl Averaged {
         self.phi.gemv(&mut qdd[..n], 1.0, s.t1.as_slice(), 1.0);
     }
 
-    /// Adds ∂/∂Ω̇ of the averaged correction −Φ [(Ω_k² − ω_k²) x_k] at
+    /// Adds ∂/∂Ω̇ of the averaged correction −Φ [(Ω_k² − ω_k²) η_k] at
     /// (q, q̇, Ω, Ω̇) to `out` (m/s² per rad/s²): the tangent of
     /// [`Averaged::add_accel`] carried through ω_k (η and η̇ do not depend on Ω̇) and
     /// the same sweeps (exact, not a difference; a clamped δ_k has the
@@ -643,9 +643,7 @@ mod tests {
     /// each mode about the stiffened level's centre with the phase average
     /// of the correction, stays closer to the level nonlinear than the
     /// level stiffened does (w_probe 0.16 against 0.77 of the peak,
-    /// measured; bound 0.3 of the stiffened level's miss). Turning the
-    /// oscillation about 0 with the amplitude's value at the interval's
-    /// start instead put it 1.5 off.
+    /// measured; bound 0.3 of the stiffened level's miss).
     #[test]
     fn the_split_flow_holds_a_fast_forced_spin_up() {
         let scene = crate::hub::Scene::from_json(
@@ -754,8 +752,7 @@ mod tests {
                 let mut sn = pn.scratch();
                 let nonlinear = pn.outputs_in(&q, &qd, om, omd, OutputGroups::J_EFF, &mut sn).j_eff;
                 // the level nonlinear's J_eff (measured ≤ 5.6e-3 off here, at
-                // 0.2–0.5 h; centred on the quasi-static response, the
-                // averaged terms' slope in Ω̇ put the paper plate's 80 % off)
+                // 0.2–0.5 h)
                 assert!(
                     (analytic - nonlinear).abs() < 1e-2 * nonlinear,
                     "{json} ω {om} ω̇ {omd}: {analytic} vs nonlinear {nonlinear} (stiffened {stiffened})"
