@@ -133,15 +133,21 @@ def accuracy_run(args, exe: Path, cfg: dict, scene: dict, ref: dict, where: Path
     ok = bool(r.get("ok"))
     e = bc.rel_err(ref["data"]["t"], ref["data"]["w_probe"], r["data"]["t"], r["data"]["w_probe"]) if ok else None
     return {**labels, "ok": ok, "error": e, "cost_per_s": r["run_s"] / scene["t_end"] if ok else None,
-            "steps": r.get("steps"), "rhs": r.get("nfev")}
+            "steps": r.get("steps"), "rejected": r.get("rejected"), "rhs": r.get("nfev")}
+
+
+def paper_reference(args, exe: Path, work: Path, tag: str) -> tuple[dict, dict, dict]:
+    """The scene of (a): its configuration (level nonlinear 3×3, x3(0) = 0.1 h), scene (--t-end s, 1 ms outputs) and the
+    reference run of `exe` (DOP853 at rtol 1e-13)."""
+    cfg = {"level": "nonlinear", "initial": {"q": [0.1 * H] + [0.0] * 8}}
+    scene = {**PAPER, "t_end": args.t_end, "dt_out": 1e-3}
+    with Binary(exe):
+        ref = bc.run_plate(with_rtol(cfg, 1e-13, 1e-17), scene, work / f"{tag}_ref", args.timeout)
+    return cfg, scene, ref
 
 
 def part_a(args, bins: dict, work: Path, log) -> dict:
-    cfg = {"level": "nonlinear", "initial": {"q": [0.1 * H] + [0.0] * 8}}
-    scene = {**PAPER, "t_end": args.t_end, "dt_out": 1e-3}
-    T = scene["t_end"]
-    with Binary(bins["this"]):
-        ref = bc.run_plate(with_rtol(cfg, 1e-13, 1e-17), scene, work / "a_ref", args.timeout)
+    cfg, scene, ref = paper_reference(args, bins["this"], work, "a")
     if not ref.get("ok"):
         return {"error": "reference failed: " + ref.get("error", "")}
     rtols = [1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 1e-6, 1e-7, 1e-8, 1e-10] if not args.quick else [1e-4, 1e-6, 1e-8]
@@ -279,10 +285,7 @@ def part_d(args, bins: dict, work: Path, log) -> dict:
 
 def part_f(args, bins: dict, work: Path, log) -> dict:
     exe = bins["this"]
-    cfg = {"level": "nonlinear", "initial": {"q": [0.1 * H] + [0.0] * 8}}
-    scene = {**PAPER, "t_end": args.t_end, "dt_out": 1e-3}
-    with Binary(exe):
-        ref = bc.run_plate(with_rtol(cfg, 1e-13, 1e-17), scene, work / "f_ref", args.timeout)
+    cfg, scene, ref = paper_reference(args, exe, work, "f")
     if not ref.get("ok"):
         return {"error": "reference failed: " + ref.get("error", "")}
     windows = [w for w in (0.1, 0.5) if w < scene["t_end"]] + [scene["t_end"]]
@@ -325,23 +328,14 @@ def part_f(args, bins: dict, work: Path, log) -> dict:
 
 def part_g(args, bins: dict, work: Path, log) -> dict:
     exe = bins["this"]
-    cfg = {"level": "nonlinear", "initial": {"q": [0.1 * H] + [0.0] * 8}}
-    scene = {**PAPER, "t_end": args.t_end, "dt_out": 1e-3}
-    with Binary(exe):
-        ref = bc.run_plate(with_rtol(cfg, 1e-13, 1e-17), scene, work / "g_ref", args.timeout)
+    cfg, scene, ref = paper_reference(args, exe, work, "g")
     if not ref.get("ok"):
         return {"error": "reference failed: " + ref.get("error", "")}
     runs = []
-    for atol in [1e-12, 1e-11 * H / 0.02, 1e-9 * H, 1e-8 * H, 1e-7 * H]:
-        c = {**cfg, "solver": {"atol": atol}}
-        with Binary(exe):
-            r = bc.measure(lambda: bc.run_plate(c, scene, work / f"g_{atol:g}", args.timeout), args.repeats, 20.0)
-        ok = bool(r.get("ok"))
-        e = bc.rel_err(ref["data"]["t"], ref["data"]["w_probe"], r["data"]["t"], r["data"]["w_probe"]) if ok else None
-        row = {"atol": atol, "ok": ok, "error": e, "cost_per_s": r["run_s"] / scene["t_end"] if ok else None,
-               "steps": r.get("steps"), "rejected": r.get("rejected"), "rhs": r.get("nfev")}
+    for atol in [1e-12, 1e-11, 1e-9 * H, 1e-8 * H, 1e-7 * H]:
+        row = accuracy_run(args, exe, {**cfg, "solver": {"atol": atol}}, scene, ref, work / f"g_{atol:g}", atol=atol)
         runs.append(row)
-        log(f"  (g) atol {atol:g}: error {bc.fmt(e, '.2e')}, {bc.fmt(row['cost_per_s'], '.3g')} s/s, "
+        log(f"  (g) atol {atol:g}: error {bc.fmt(row['error'], '.2e')}, {bc.fmt(row['cost_per_s'], '.3g')} s/s, "
             f"{row['steps']} steps ({row['rejected']} rejected)")
     return {"scene": scene, "h": H, "runs": runs}
 
