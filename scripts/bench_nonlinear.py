@@ -31,7 +31,10 @@ targets in brackets):
     DOP853 at rtol 1e-12 (this tree); exprk's cost at error 1e-6 on its
     Pareto front and its ratio to the baseline [>= 100] and to the SciPy
     peer of (c) [ahead]; one 1 ms fmi2DoStep at the level full from C
-    (--full-steps steps) for DOP853 (auto) and exprk [<= 10 ms];
+    (--full-steps steps) for DOP853 (auto) and exprk [<= 10 ms]; and
+    exprk's limitation: one transverse mode with the same in-plane
+    basis, first --exprk-one-t-end s, from the given (ringing) start and
+    from the membrane's balance;
 (d) level nonlinear against the transverse mode count n = k² (k = 1 …
     --kmax), the scene of docs/bench/scaling.md (constant speed ω₁/3,
     every mode at 1e-3 h), DOP853 at rtol 1e-8: cost per simulated second
@@ -64,6 +67,7 @@ import argparse
 import json
 import math
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -235,6 +239,25 @@ def part_e(args, bins: dict, work: Path, log) -> dict:
             runs_eq.append(row)
             log(f"  (e) membrane equilibrium, {method} rtol {rtol if rtol is not None else 'default'}: error {bc.fmt(e, '.2e')}, "
                 f"{bc.fmt(row['cost_per_s'], '.3g')} s/s, {row['steps']} steps")
+    # one transverse mode and the in-plane basis of the scene above (10 × 10 per field): no resolved mode bounds exprk's step (its cap ω₁h ≤ 1 is 0.64 ms),
+    # so the lowest in-plane modes (from 2.6e4 rad/s) are stepped over at ωh of order one; from the given start they ring
+    runs_one = []
+    scene_one = {**PAPER, "t_end": args.exprk_one_t_end, "dt_out": 1e-3}
+    for membrane in ("given", "equilibrium"):
+        one = {"level": "full", "modes": {"transverse": [1, 1], "inplane": [10, 10]}, "initial": {"q": [0.1 * H] + [0.0] * 200, "membrane": membrane}}
+        with Binary(bins["this"]):
+            ref_one = bc.run_plate(with_rtol(one, 1e-12), scene_one, work / f"e_ref_one_{membrane}", args.timeout)
+        if not ref_one.get("ok"):
+            log(f"  (e) 1x1, membrane {membrane}: reference failed: {ref_one.get('error', '')}")
+            continue
+        for method, rtol in [("dop853", None), ("exprk", 1e-4), ("exprk", None)]:
+            cfg = with_rtol(one, rtol)
+            cfg["solver"]["method"] = method
+            row = accuracy_run(args, bins["this"], cfg, scene_one, ref_one, work / f"e_one_{membrane}_{method}_{rtol}",
+                               membrane=membrane, method=method, rtol=rtol)
+            runs_one.append(row)
+            log(f"  (e) 1x1, membrane {membrane}, {method} rtol {rtol if rtol is not None else 'default'}: error {bc.fmt(row['error'], '.2e')}, "
+                f"{bc.fmt(row['cost_per_s'], '.3g')} s/s, {row['steps']} steps")
     # one 1 ms doStep from C: DOP853 (auto) and exprk at the default rtol and at 1e-4
     fmus = {}
     with Binary(bins["this"]):
@@ -251,7 +274,7 @@ def part_e(args, bins: dict, work: Path, log) -> dict:
     for k in fmus:
         log(f"  (e) doStep {k}: first {first[k] * 1e3:.2f} ms, then {dostep[k] * 1e3:.2f} ms")
     return {"scene": scene, "ref_run_s": ref["run_s"], "runs": runs, "exprk_cost_at_1e-6": {"cost": c, "kind": kind}, "runs_eq": runs_eq,
-            "dostep_steps": n, "dostep_first_s": first, "dostep_s": dostep}
+            "scene_one": scene_one, "runs_one": runs_one, "dostep_steps": n, "dostep_first_s": first, "dostep_s": dostep}
 
 
 def part_d(args, bins: dict, work: Path, log) -> dict:
@@ -433,9 +456,31 @@ def c_loop(exe: Path, fmu: Path, steps: int, h: float, outputs: list[str]) -> fl
     return float(subprocess.run(argv, check=True, capture_output=True, text=True, timeout=600).stdout.strip())
 
 
+def runs_of_header(header: str) -> dict:
+    """The run that produced each part, from the header of a report written before the reports kept one per part: a full
+    run's header followed by " Parts x, y re-run: " and the re-run's header, for each re-run."""
+    pieces = re.split(r" Parts ((?:[a-g], )*[a-g]) re-run: ", header)
+    runs = {k: pieces[0] for k in "abcdefg"}
+    for names, h in zip(pieces[1::2], pieces[2::2]):
+        runs.update({k: h for k in names.split(", ")})
+    return runs
+
+
+def provenance(runs: dict) -> list[str]:
+    """One paragraph per run: the parts it produced and its machine header."""
+    noisy = "Timings are noisy: the machine has 2 cores shared with other jobs running at the same time."
+    by_run: dict[str, list[str]] = {}
+    for k in sorted(runs):
+        by_run.setdefault(runs[k], []).append(k)
+    L = [noisy, ""]
+    for h, ks in by_run.items():
+        L += [f"**Part{'s' if len(ks) > 1 else ''} {', '.join(ks)}.** " + " ".join(h.replace(noisy, "").split()), ""]
+    return L
+
+
 def write_md(doc: dict, path: Path) -> None:
-    L = ["# The von Kármán levels' speed: this tree against a baseline", "", doc["header"], "",
-         f"Baseline: `{doc['baseline']}` (its own `plate` binary and FMUs, built from that revision); this tree: git HEAD above.", ""]
+    L = ["# The von Kármán levels' speed: this tree against a baseline", "", *provenance(doc.get("runs", {})),
+         f"Baseline: `{doc['baseline']}` (its own `plate` binary and FMUs, built from that revision); this tree: the git HEAD of the part's run above.", ""]
     a = doc.get("a", {})
     if "runs" in a:
         L += [f"## (a) paper scene, level nonlinear 3×3, DOP853, first {a['scene']['t_end']} s (x3(0) = 0.1 h)", "",
@@ -515,6 +560,17 @@ def write_md(doc: dict, path: Path) -> None:
             for r in e["runs_eq"]:
                 rt = f"{r['rtol']:g}" if r["rtol"] is not None else "default (1e-8)"
                 L.append(f"| {r['method']} | {rt} | {err(r['error'])} | {bc.fmt(r['cost_per_s'], '.3g')} | {r['steps']} | {r['rhs']} |")
+        if e.get("runs_one"):
+            L += ["", f"exprk's limitation (`src/integrators/exprk.rs`): one transverse mode (1×1) with the 10×10 in-plane basis per field "
+                      f"of the scene above, the paper's spin-up from q[1] = 0.1 h, first {e['scene_one']['t_end']} s. No resolved mode bounds exprk's step "
+                      "there, so it steps over the lowest in-plane modes at ωh of order one. From the given start the membrane rings, the "
+                      "remainder oscillates with it, and the error estimate does not see the error of that oscillation: the error is far "
+                      "above the tolerance. From the membrane's balance it is not. Errors against DOP853 at rtol 1e-12 from the same start:", "",
+                  "| initial.membrane | method | rtol | error | cost (s/s) | steps | rhs |", "|---|---|---|---|---|---|---|"]
+            for r in e["runs_one"]:
+                rt = f"{r['rtol']:g}" if r["rtol"] is not None else "default (1e-8)"
+                L.append(f"| {r['membrane']} | {r['method']} | {rt} | {err(r['error'])} | {bc.fmt(r['cost_per_s'], '.3g')} | {r['steps']} | "
+                         f"{r['rhs']} |")
         L += ["", f"One 1 ms fmi2DoStep at the level full from C (scripts/dostep_loop.c, the paper's spin-up inputs, q_start[1] = 0.1 h; "
                   f"the first doStep alone, the next {e['dostep_steps'] - 1} as the difference of a {e['dostep_steps']}-step and a 1-step run, "
                   "medians of the repeats; target ≤ 10 ms):", "", "| FMU | first doStep (ms) | later doSteps (ms each) |", "|---|---|---|"]
@@ -590,6 +646,7 @@ def main(argv=None) -> int:
     ap.add_argument("--kmax", type=int, default=6, help="largest transverse grid k × k of part (d)")
     ap.add_argument("--scaling-t-end", type=float, default=0.05)
     ap.add_argument("--exprk-t-end", type=float, default=0.02, help="window of part (e)")
+    ap.add_argument("--exprk-one-t-end", type=float, default=0.05, help="window of part (e)'s one-transverse-mode scene")
     ap.add_argument("--full-steps", type=int, default=30, help="1 ms doSteps per FMU in part (e)")
     ap.add_argument("--quick", action="store_true", help="t_end 0.2 s, three tolerances, 500 doSteps, one repeat, k ≤ 4")
     ap.add_argument("--out-dir", default=str(ROOT / "docs" / "bench"))
@@ -597,7 +654,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.quick:
         args.t_end, args.steps, args.repeats, args.full_t_end, args.kmax = 0.2, 500, 1, 0.002, 4
-        args.exprk_t_end, args.full_steps = 0.005, 5
+        args.exprk_t_end, args.exprk_one_t_end, args.full_steps = 0.005, 0.01, 5
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
 
@@ -609,12 +666,14 @@ def main(argv=None) -> int:
     header = bc.machine_header("bench_nonlinear.py", sys.argv[1:] if argv is None else argv)
     bins = {"this": bc.plate_bin(), "baseline": build_baseline(args.baseline, cache, log)}
     parts = {"a": part_a, "b": part_b, "c": part_c, "d": part_d, "e": part_e, "f": part_f, "g": part_g}
-    doc = {"header": header, "baseline": args.baseline}
+    doc = {"baseline": args.baseline, "runs": {k: header for k in args.only}}
     if set(args.only) != set(parts) and (out / "nonlinear.json").exists():
         old = json.loads((out / "nonlinear.json").read_text())
         if old.get("baseline") == args.baseline:
-            doc.update({k: old[k] for k in parts if k in old and k not in args.only})
-            doc["header"] = old["header"] + f" Parts {', '.join(sorted(args.only))} re-run: " + header
+            kept = [k for k in parts if k in old and k not in args.only]
+            doc.update({k: old[k] for k in kept})
+            old_runs = old.get("runs") or runs_of_header(old.get("header", ""))
+            doc["runs"].update({k: old_runs[k] for k in kept if k in old_runs})
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         for k in sorted(args.only):

@@ -69,10 +69,19 @@
 //! the steps the estimate allows; at the other levels every mode is
 //! resolved, and `cexp`, not exprk, is the method that steps over them.
 //!
-//! **Limitation.** Where a ringing membrane's modes have θ ≲ 1 (a coarse
-//! in-plane basis, released out of balance), the estimate can miss part of
-//! the error of the oscillating remainder; `initial.membrane =
-//! "equilibrium"` removes the ringing (`tests/verification.rs`).
+//! **Limitation.** Where the membrane rings (released out of its balance)
+//! and no resolved mode holds the step down (few transverse modes), the
+//! step grows until the lowest in-plane modes have θ of order one and
+//! more, and the remainder oscillates with the ringing inside a step.
+//! Every sample of it lies at σ = 0, ½ or 1 of some step, and the
+//! estimate misses the error of that oscillation. On the paper plate with
+//! one transverse mode and 10 × 10 in-plane functions per field
+//! (`docs/bench/nonlinear.md` (e)) the error is 2.6e-3 at rtol 1e-4 in 638
+//! steps over 0.05 s, and 9e-8 at the default rtol (DOP853: 5e-13). From
+//! `initial.membrane = "equilibrium"`, which removes the ringing, it is
+//! 3.6e-9 in 2662 steps and 1.9e-11 (`tests/verification.rs`). With the
+//! paper's 3 × 3 transverse modes their bound θ ≤ 1 keeps the step below
+//! that range and the error follows the tolerance (2.2e-7 at rtol 1e-4).
 //!
 //! **Dense output.** The exact flow of the oscillators under the cubic
 //! in time through G1, hG′, G5 (σ = ½) and G6 (σ = 1):
