@@ -50,7 +50,10 @@ targets in brackets):
 (g) the default atol (issue 12, item 2): on the scene of (a), level
     nonlinear at its default rtol and method, atol from the default
     1e-12 m up to 1e-7 h: error of w_probe against the reference of (a),
-    cost per simulated second, steps and rejected steps.
+    cost per simulated second, steps and rejected steps;
+(h) what the level averaged's modelling error on the scene of (a) is
+    made of, over its first --h-t-end s: each modal coordinate's share of
+    the w_probe error and mode 1's frequency at both levels.
 
 The baseline (--baseline, default the last commit before the condensed
 pair form) is checked out into a git worktree under --cache and built
@@ -349,6 +352,49 @@ def part_f(args, bins: dict, work: Path, log) -> dict:
     return {"scene": scene, "runs": runs, "windows": windows, "scaling": rows, "scaling_t_end": args.scaling_t_end, "slope": slope}
 
 
+def zero_crossings(t: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """The times where x changes sign, by linear interpolation."""
+    i = np.where(np.sign(x[:-1]) * np.sign(x[1:]) < 0)[0]
+    return t[i] - x[i] * (t[i + 1] - t[i]) / (x[i + 1] - x[i])
+
+
+def part_h(args, bins: dict, work: Path, log) -> dict:
+    """What the level averaged's modelling error on the scene of (a) is made of, over its first --h-t-end s sampled every
+    2e-5 s: each modal coordinate's share of the w_probe error (w_probe = Σ p_k q_k, the weights p fitted by least squares
+    on the reference's q and w_probe) and mode 1's frequency (from the zero crossings of q[1]) at both levels."""
+    exe = bins["this"]
+    cfg = {"level": "nonlinear", "initial": {"q": [0.1 * H] + [0.0] * 8}}
+    scene = {**PAPER, "t_end": args.h_t_end, "dt_out": 2e-5}
+    cols = "w_probe,q"
+    with Binary(exe):
+        ref = bc.run_plate(with_rtol(cfg, 1e-13, 1e-17), scene, work / "h_ref", args.timeout, cols)
+        av = bc.run_plate({**cfg, "level": "averaged"}, scene, work / "h_av", args.timeout, cols)
+    if not (ref.get("ok") and av.get("ok")):
+        return {"error": "run failed: " + (ref.get("error") or av.get("error") or "")}
+    t = np.asarray(ref["data"]["t"])
+    w = np.asarray(ref["data"]["w_probe"])
+    n = len([c for c in ref["data"] if c.startswith("q[")])
+    q_ref = np.stack([np.asarray(ref["data"][f"q[{k}]"]) for k in range(1, n + 1)], 1)
+    q_av = np.stack([np.asarray(av["data"][f"q[{k}]"]) for k in range(1, n + 1)], 1)
+    p, *_ = np.linalg.lstsq(q_ref, w, rcond=None)
+    scale = float(np.max(np.abs(w)))
+    fit_residual = float(np.max(np.abs(q_ref @ p - w)) / scale)
+    share = np.max(np.abs((q_av - q_ref) * p), axis=0) / scale
+    early = t <= 0.01 + 1e-12
+    share_early = np.max(np.abs((q_av - q_ref)[early] * p), axis=0) / scale
+    total = float(np.max(np.abs(np.asarray(av["data"]["w_probe"]) - w)) / scale)
+    freq = {}
+    for name, q in (("nonlinear", q_ref), ("averaged", q_av)):
+        c = zero_crossings(t, q[:, 0])
+        freq[name] = float(math.pi / np.mean(np.diff(c)))
+    amp = {f"q[{k + 1}]": float(np.max(np.abs(q_ref[:, k])) / H) for k in range(n)}
+    log(f"  (h) total {total:.2e}; shares {', '.join(f'{x:.1e}' for x in share)}; mode 1 {freq}")
+    return {"t_end": args.h_t_end, "total": total, "fit_residual": fit_residual, "share": [float(x) for x in share],
+            "share_10ms": [float(x) for x in share_early],
+            "amplitude_ref_h": amp, "amplitude_av_h": {f"q[{k + 1}]": float(np.max(np.abs(q_av[:, k])) / H) for k in range(n)},
+            "frequency": freq}
+
+
 def part_g(args, bins: dict, work: Path, log) -> dict:
     exe = bins["this"]
     cfg, scene, ref = paper_reference(args, exe, work, "g")
@@ -459,8 +505,8 @@ def c_loop(exe: Path, fmu: Path, steps: int, h: float, outputs: list[str]) -> fl
 def runs_of_header(header: str) -> dict:
     """The run that produced each part, from the header of a report written before the reports kept one per part: a full
     run's header followed by " Parts x, y re-run: " and the re-run's header, for each re-run."""
-    pieces = re.split(r" Parts ((?:[a-g], )*[a-g]) re-run: ", header)
-    runs = {k: pieces[0] for k in "abcdefg"}
+    pieces = re.split(r" Parts ((?:[a-h], )*[a-h]) re-run: ", header)
+    runs = {k: pieces[0] for k in "abcdefgh"}
     for names, h in zip(pieces[1::2], pieces[2::2]):
         runs.update({k: h for k in names.split(", ")})
     return runs
@@ -631,6 +677,22 @@ def write_md(doc: dict, path: Path) -> None:
         L.append("")
     elif "error" in g:
         L += ["## (g) the default atol", "", "failed: " + g["error"], ""]
+    hh = doc.get("h", {})
+    if "share" in hh:
+        fr = hh["frequency"]
+        L += [f"## (h) what the level averaged's error on the scene of (a) is made of (first {hh['t_end']:g} s, outputs every 2e-5 s)", "",
+              f"Error of w_probe against the level nonlinear (DOP853 at rtol 1e-13): {hh['total']:.2e} of its peak. Share of each modal "
+              "coordinate: max |p_k (q_k − q_k,ref)| / max |w_ref|, with w_probe = Σ p_k q_k (p fitted by least squares on the "
+              f"reference, residual {hh['fit_residual']:.0e}); amplitudes max |q_k| / h.", "",
+              "| coordinate | share of the error, first 10 ms | share, whole window | amplitude, nonlinear | amplitude, averaged |",
+              "|---|---|---|---|---|"]
+        for k, sh in enumerate(hh["share"]):
+            name = f"q[{k + 1}]"
+            L.append(f"| {name} | {hh['share_10ms'][k]:.2e} | {sh:.2e} | {hh['amplitude_ref_h'][name]:.2e} | {hh['amplitude_av_h'][name]:.2e} |")
+        L += ["", f"Mode 1's frequency from the zero crossings of q[1]: {fr['nonlinear']:.6f} rad/s (nonlinear), {fr['averaged']:.6f} rad/s "
+                  f"(averaged), relative difference {abs(fr['averaged'] - fr['nonlinear']) / fr['nonlinear']:.1e}.", ""]
+    elif "error" in hh:
+        L += ["## (h) the level averaged's error", "", "failed: " + hh["error"], ""]
     path.write_text("\n".join(L))
 
 
@@ -646,11 +708,12 @@ def main(argv=None) -> int:
     ap.add_argument("--kmax", type=int, default=6, help="largest transverse grid k × k of part (d)")
     ap.add_argument("--scaling-t-end", type=float, default=0.05)
     ap.add_argument("--exprk-t-end", type=float, default=0.02, help="window of part (e)")
+    ap.add_argument("--h-t-end", type=float, default=0.2, help="window of part (h)")
     ap.add_argument("--exprk-one-t-end", type=float, default=0.05, help="window of part (e)'s one-transverse-mode scene")
     ap.add_argument("--full-steps", type=int, default=30, help="1 ms doSteps per FMU in part (e)")
     ap.add_argument("--quick", action="store_true", help="t_end 0.2 s, three tolerances, 500 doSteps, one repeat, k ≤ 4")
     ap.add_argument("--out-dir", default=str(ROOT / "docs" / "bench"))
-    ap.add_argument("--only", default="abcdefg", help="parts to run (e.g. 'b'); the others are kept from --out-dir/nonlinear.json")
+    ap.add_argument("--only", default="abcdefgh", help="parts to run (e.g. 'b'); the others are kept from --out-dir/nonlinear.json")
     args = ap.parse_args(argv)
     if args.quick:
         args.t_end, args.steps, args.repeats, args.full_t_end, args.kmax = 0.2, 500, 1, 0.002, 4
@@ -665,7 +728,7 @@ def main(argv=None) -> int:
     cache.mkdir(parents=True, exist_ok=True)
     header = bc.machine_header("bench_nonlinear.py", sys.argv[1:] if argv is None else argv)
     bins = {"this": bc.plate_bin(), "baseline": build_baseline(args.baseline, cache, log)}
-    parts = {"a": part_a, "b": part_b, "c": part_c, "d": part_d, "e": part_e, "f": part_f, "g": part_g}
+    parts = {"a": part_a, "b": part_b, "c": part_c, "d": part_d, "e": part_e, "f": part_f, "g": part_g, "h": part_h}
     doc = {"baseline": args.baseline, "runs": {k: header for k in args.only}}
     if set(args.only) != set(parts) and (out / "nonlinear.json").exists():
         old = json.loads((out / "nonlinear.json").read_text())
