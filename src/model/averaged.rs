@@ -16,7 +16,17 @@
 //! of that quartic. (Duffing η̈ + ω²η + βη³ = 0: δ = 3βA²/(8ω).) Each
 //! mode's own shift gets its second order from Lindstedt's series for a
 //! Duffing oscillator released from rest at A, −(7/12) δ_kk²/ω_k
-//! ([`SECOND_ORDER`]); the cross terms are first order.
+//! ([`SECOND_ORDER`]), and a second from the modes j its own motion drives
+//! off resonance through the terms Γ_j η_j η_k³ of V4 (the response of
+//! mode j to η_k³ acting back on mode k): Ω_k² − ω_k² −= D_k A_k⁴
+//! ([`driven_second_order`], D_k from one membrane force per mode; on the
+//! paper's plate mode (3,1), driven by mode 1, takes mode 1's frequency
+//! error at 0.1 h from 2.2e-6 to 1.7e-7 of the level nonlinear's,
+//! docs/bench/nonlinear.md (h)). It is the second order of an oscillation:
+//! the split flow applies it to the oscillation ρ_k about the stiffened
+//! centre, not to a held deflection (whose static counterpart has other
+//! coefficients and is not modelled); the equation, which has no centre,
+//! to A_k. The cross terms are first order.
 //!
 //! **Equation.** With ω_k² = ω_k,0² + Ω² φ_kᵀ(C + K_gc)φ_k + Ω̇ φ_kᵀ(E + K_ge)φ_k
 //! the stiffened level's frequency at the hub's state (Rayleigh quotient in
@@ -56,10 +66,12 @@
 //! the average drops (on the fast spin-up of docs/bench/model_levels.md
 //! the split flow is the closer of the two to the level nonlinear).
 //!
-//! **Limits.** Not modelled: the second order of the cross terms and of
-//! the modes the own motion drives (0.04 % of δ₁ at 0.1 h, a phase error
-//! that grows with time), the harmonics (3ω, ω_a ± ω_b ± ω_c) and internal
-//! resonances among the modes that carry amplitude;
+//! **Limits.** Not modelled: the second order of the cross terms, the
+//! harmonics (3ω, ω_a ± ω_b ± ω_c) and the modes' off-resonance response to
+//! them (the waveform: ~1e-3 of the peak each on the paper's scene,
+//! docs/bench/nonlinear.md (h)), and internal resonances among the modes
+//! (a driven mode within [`RESONANCE_GAP`] of 1:1 or 3:1 is left out of
+//! D_k);
 //! `plate recommend` and docs/bench/model_levels.md measure the error
 //! against the level nonlinear. A mode whose stiffened ω_k² falls below a
 //! quarter of its value at rest (near buckling under the hub's loads) is
@@ -108,6 +120,37 @@ pub(crate) struct Averaged {
     be: DVector<f64>,
     /// B (1/s² per (m·√kg)²).
     b: DMatrix<f64>,
+    /// D_k (1/s² per (m·√kg)⁴): the second-order shift of mode k through
+    /// the modes its own motion drives, Ω_k² − ω_k² −= D_k A_k⁴
+    /// ([`driven_second_order`]).
+    d2: DVector<f64>,
+}
+
+/// Distance (in ω_k²) from the 1:1 and 3:1 resonances inside which a driven
+/// mode is left out of [`driven_second_order`] (an internal resonance the
+/// level does not model).
+const RESONANCE_GAP: f64 = 0.1;
+
+/// D_k of the second-order shift −D_k A_k⁴ of Ω_k² through the modes j that
+/// mode k's own motion drives off resonance. With V4 ∋ Γ_j η_j η_k³
+/// (Γ_j = T_jkkk times its multiplicity), η_k = A cos θ forces
+/// η̈_j + ω_j² η_j = −Γ_j A³ (¾ cos θ + ¼ cos 3θ), whose response
+/// a₁ cos θ + a₃ cos 3θ, a₁ = −¾Γ_j A³/(ω_j² − ω_k²),
+/// a₃ = −¼Γ_j A³/(ω_j² − 9ω_k²), acts back on mode k through −3Γ_j η_j η_k²;
+/// its fundamental −3Γ_j A²(¾a₁ + ¼a₃) cos θ lowers Ω_k² by
+/// 3Γ_j² A⁴ [(9/16)/(ω_j² − ω_k²) + (1/16)/(ω_j² − 9ω_k²)]. `gamma[j]` is
+/// Γ_j (1/s² per (m·√kg)²), `w2` the ω² at rest (rad²/s²).
+fn driven_second_order(k: usize, gamma: &[f64], w2: &[f64]) -> f64 {
+    let wk2 = w2[k];
+    let mut d = 0.0;
+    for (j, (&g, &wj2)) in gamma.iter().zip(w2).enumerate() {
+        let (d1, d3) = (wj2 - wk2, wj2 - 9.0 * wk2);
+        if j == k || d1.abs() < RESONANCE_GAP * wk2 || d3.abs() < RESONANCE_GAP * wk2 {
+            continue;
+        }
+        d += 3.0 * g * g * (0.5625 / d1 + 0.0625 / d3);
+    }
+    d
 }
 
 /// Work space of the averaged terms (n entries each), part of
@@ -141,6 +184,9 @@ pub struct AvgScratch {
     dw: DVector<f64>,
     da2: DVector<f64>,
     dd: DVector<f64>,
+    /// The oscillation's A_k² that the driven modes' second order sees
+    /// ([`Averaged::shifts`]): A_k² in the equation, ρ_k² in the split form.
+    a2d: DVector<f64>,
 }
 
 impl AvgScratch {
@@ -163,6 +209,7 @@ impl AvgScratch {
             dw: z(),
             da2: z(),
             dd: z(),
+            a2d: z(),
         }
     }
 }
@@ -200,16 +247,27 @@ impl Averaged {
         let mut sn = nl.scratch();
         let mut f = vec![0.0; n];
         let zero = vec![0.0; n];
-        let mut v4 = |q: &[f64]| -> f64 {
+        let mut force = |q: &[f64]| -> DVector<f64> {
             nl.remainder_force(q, &zero, 0.0, 0.0, &mut sn, &mut f);
-            -0.25 * q.iter().zip(&f).map(|(a, b)| a * b).sum::<f64>()
+            DVector::from_column_slice(&f)
         };
+        let energy = |q: &[f64], f: &DVector<f64>| -0.25 * q.iter().zip(f.iter()).map(|(a, b)| a * b).sum::<f64>();
         // each mode scaled to a deflection of the order of the thickness
         let h = p.cfg.plate.h;
         let scale: Vec<f64> = (0..n).map(|k| h / phi.column(k).amax()).collect();
         let col = |k: usize, x: f64| -> Vec<f64> { phi.column(k).iter().map(|v| v * x).collect() };
         let add = |a: &[f64], b: &[f64], sb: f64| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x + sb * y).collect() };
-        let own: Vec<f64> = (0..n).map(|k| v4(&col(k, scale[k]))).collect();
+        // V4 along each mode, and Γ_j of V4 ∋ Γ_j η_j η_k³ from the modal
+        // force there, −Γ_j s³ at η = s e_k
+        let w2v: Vec<f64> = w2.iter().copied().collect();
+        let (mut own, mut d2) = (vec![0.0; n], DVector::zeros(n));
+        for k in 0..n {
+            let q = col(k, scale[k]);
+            let fk = force(&q);
+            own[k] = energy(&q, &fk);
+            let gamma: Vec<f64> = (phi.transpose() * &fk).iter().map(|g| -g / scale[k].powi(3)).collect();
+            d2[k] = driven_second_order(k, &gamma, &w2v);
+        }
         done(n);
         let mut b = DMatrix::zeros(n, n);
         for k in 0..n {
@@ -217,7 +275,9 @@ impl Averaged {
             b[(k, k)] = 3.0 * own[k] / scale[k].powi(4);
             for j in 0..k {
                 let (ck, cj) = (col(k, scale[k]), col(j, scale[j]));
-                let sum = v4(&add(&ck, &cj, 1.0)) + v4(&add(&ck, &cj, -1.0));
+                let (qp, qm) = (add(&ck, &cj, 1.0), add(&ck, &cj, -1.0));
+                let (fp, fm) = (force(&qp), force(&qm));
+                let sum = energy(&qp, &fp) + energy(&qm, &fm);
                 let p_kj = (0.5 * sum - own[k] - own[j]) / (scale[k] * scale[j]).powi(2);
                 b[(k, j)] = p_kj;
                 b[(j, k)] = p_kj;
@@ -225,7 +285,8 @@ impl Averaged {
         }
         let all = [&phi, &phit_m, &b].iter().all(|a| a.iter().all(|v| v.is_finite()))
             && [&w2, &c, &e, &bc, &be].iter().all(|a| a.iter().all(|v| v.is_finite()));
-        all.then(|| Averaged { phi: MatVec::new(phi), phit_m: MatVec::new(phit_m), w2, c, e, bc, be, b })
+        let all = all && d2.iter().all(|v| v.is_finite());
+        all.then(|| Averaged { phi: MatVec::new(phi), phit_m: MatVec::new(phit_m), w2, c, e, bc, be, b, d2 })
     }
 
     /// Number of modes.
@@ -242,7 +303,8 @@ impl Averaged {
             s.d[k] = if w > 0.0 {
                 // the own shift's second order, −(7/12) δ_kk²/ω_k (Lindstedt)
                 let own = 0.5 * self.b[(k, k)] * s.a2[k] / w;
-                (0.5 * s.d[k] / w - SECOND_ORDER * own * own / w).max(-0.5 * w)
+                let driven = 0.5 * self.d2[k] * s.a2d[k] * s.a2d[k] / w;
+                (0.5 * s.d[k] / w - SECOND_ORDER * own * own / w - driven).max(-0.5 * w)
             } else {
                 0.0
             };
@@ -277,6 +339,7 @@ impl Averaged {
                 let big = s.w[k] + s.d[k];
                 s.a2[k] = if s.w[k] > 0.0 { s.x[k] * s.x[k] + (s.v[k] / big).powi(2) } else { 0.0 };
             }
+            s.a2d.copy_from(&s.a2);
             self.shifts(s);
         }
     }
@@ -344,10 +407,14 @@ impl Averaged {
                     let bkk = self.b[(k, k)];
                     let own = 0.5 * bkk * s.a2[k] / w;
                     let down = 0.5 * bkk * (s.da2[k] / w - s.a2[k] * dw / (w * w));
-                    let raw = 0.5 * sk / w - SECOND_ORDER * own * own / w;
+                    let (a2, da2) = (s.a2[k], s.da2[k]);
+                    let driven = 0.5 * self.d2[k] * a2 * a2 / w;
+                    let ddriven = self.d2[k] * a2 * da2 / w - driven * dw / w;
+                    let raw = 0.5 * sk / w - SECOND_ORDER * own * own / w - driven;
                     let draw = 0.5 * dsk / w
                         - 0.5 * sk * dw / (w * w)
-                        - SECOND_ORDER * (2.0 * own * down / w - own * own * dw / (w * w));
+                        - SECOND_ORDER * (2.0 * own * down / w - own * own * dw / (w * w))
+                        - ddriven;
                     (s.d[k], s.dd[k]) = if raw >= -0.5 * w { (raw, draw) } else { (-0.5 * w, -0.5 * dw) };
                 } else {
                     (s.d[k], s.dd[k]) = (0.0, 0.0);
@@ -401,6 +468,7 @@ impl Averaged {
                     (s.rho2[k], s.a2[k]) = (0.0, 0.0);
                 }
             }
+            s.a2d.copy_from(&s.rho2);
             self.shifts(s);
             for k in 0..n {
                 let (w, d) = (s.w[k], s.d[k]);
@@ -520,8 +588,9 @@ mod tests {
 
     /// The shift of the first mode's frequency that the level nonlinear
     /// shows in a free vibration from rest (zero crossings over 40 periods)
-    /// is the averaged δ₁ of the start: alone at 0.05 h and 0.1 h to 0.1 %
-    /// (measured 0.013 % and 0.038 %: the own shift to second order), and
+    /// is the averaged δ₁ of the start: alone at 0.05 h and 0.1 h to 0.01 %
+    /// (measured 0.0035 % and 0.0019 %: the own shift to second order with
+    /// the modes it drives; without those 0.013 % and 0.038 %), and
     /// with the second mode carrying 0.1 h (the cross term B₁₂, first order
     /// only) to 1.5 % (measured 0.78 %). The coefficients from the membrane
     /// energy against an integration of the membrane force.
@@ -536,8 +605,8 @@ mod tests {
         let dt = 2.0 * std::f64::consts::PI / w[0] / 64.0;
         let t_end = 40.0 * 2.0 * std::f64::consts::PI / w[0];
         for (modes, bound, label) in [
-            (vec![(0, 0.05 * unit(0))], 1e-3, "mode 1 alone at 0.05 h"),
-            (vec![(0, 0.1 * unit(0))], 1e-3, "mode 1 alone at 0.1 h"),
+            (vec![(0, 0.05 * unit(0))], 1e-4, "mode 1 alone at 0.05 h"),
+            (vec![(0, 0.1 * unit(0))], 1e-4, "mode 1 alone at 0.1 h"),
             (vec![(0, 0.01 * unit(0)), (1, 0.1 * unit(1))], 0.015, "mode 1 at 0.01 h, mode 2 at 0.1 h"),
         ] {
             let mut q = vec![0.0; avg.len()];
@@ -610,7 +679,7 @@ mod tests {
     /// (a Duffing term averaged at a turning point), so the level averaged
     /// is 2.5e-3 off the level nonlinear (measured; bound 0.35 of the
     /// stiffened level's miss), and the split flow follows the equation
-    /// (4.6e-5 measured) because it turns each mode about the centre the
+    /// (5.8e-5 measured) because it turns each mode about the centre the
     /// equation has.
     #[test]
     fn a_quasi_static_deflection_is_hardened() {
