@@ -184,9 +184,6 @@ pub struct AvgScratch {
     dw: DVector<f64>,
     da2: DVector<f64>,
     dd: DVector<f64>,
-    /// The oscillation's A_k² that the driven modes' second order sees
-    /// ([`Averaged::shifts`]): A_k² in the equation, ρ_k² in the split form.
-    a2d: DVector<f64>,
 }
 
 impl AvgScratch {
@@ -209,7 +206,6 @@ impl AvgScratch {
             dw: z(),
             da2: z(),
             dd: z(),
-            a2d: z(),
         }
     }
 }
@@ -295,15 +291,18 @@ impl Averaged {
     }
 
     /// The frequency shifts δ (rad/s) of [`Averaged::b`] for the current
-    /// `s.a2` and `s.w`, into `s.d`.
-    fn shifts(&self, s: &mut AvgScratch) {
+    /// `s.a2` and `s.w`, into `s.d`. The driven modes' second order sees the
+    /// oscillation's amplitude: A_k² (`s.a2`) in the equation, ρ_k²
+    /// (`s.rho2`) in the split form (`split`).
+    fn shifts(&self, s: &mut AvgScratch, split: bool) {
         s.d.gemv(1.0, &self.b, &s.a2, 0.0);
         for k in 0..self.len() {
             let w = s.w[k];
             s.d[k] = if w > 0.0 {
                 // the own shift's second order, −(7/12) δ_kk²/ω_k (Lindstedt)
                 let own = 0.5 * self.b[(k, k)] * s.a2[k] / w;
-                let driven = 0.5 * self.d2[k] * s.a2d[k] * s.a2d[k] / w;
+                let o2 = if split { s.rho2[k] } else { s.a2[k] };
+                let driven = 0.5 * self.d2[k] * o2 * o2 / w;
                 (0.5 * s.d[k] / w - SECOND_ORDER * own * own / w - driven).max(-0.5 * w)
             } else {
                 0.0
@@ -339,8 +338,7 @@ impl Averaged {
                 let big = s.w[k] + s.d[k];
                 s.a2[k] = if s.w[k] > 0.0 { s.x[k] * s.x[k] + (s.v[k] / big).powi(2) } else { 0.0 };
             }
-            s.a2d.copy_from(&s.a2);
-            self.shifts(s);
+            self.shifts(s, false);
         }
     }
 
@@ -468,8 +466,7 @@ impl Averaged {
                     (s.rho2[k], s.a2[k]) = (0.0, 0.0);
                 }
             }
-            s.a2d.copy_from(&s.rho2);
-            self.shifts(s);
+            self.shifts(s, true);
             for k in 0..n {
                 let (w, d) = (s.w[k], s.d[k]);
                 if w > 0.0 {
