@@ -1,5 +1,5 @@
 //! Dense-matrix kernels of the exponential integrators (expm, van_loan,
-//! magnus, cexp): products that do not allocate (gemm, gemv, and the
+//! magnus, cexp) and of the outputs' torque: products that do not allocate (gemm, gemv, and the
 //! product over a matrix's packed nonzero columns, each compiled also for
 //! AVX2 and chosen at run time) and the diagonal balancing that precedes an
 //! exponential.

@@ -8,7 +8,7 @@
 #[cfg(test)]
 mod butcher;
 mod cexp;
-mod dense;
+pub(crate) mod dense;
 mod dense_lu;
 mod dop853;
 mod dopri5;

@@ -17,6 +17,7 @@
 
 use super::{Plate, Scratch};
 use crate::config::Level;
+use crate::integrators::dense::gemv_slice;
 use nalgebra::{DVectorView, DVectorViewMut};
 
 /// Physical outputs at one instant (SI units).
@@ -107,6 +108,11 @@ impl Outputs {
             (self.kinetic, self.strain, self.jacobi) = (o.kinetic, o.strain, o.jacobi);
         }
     }
+}
+
+/// Σ a_i b_i over the common length, in order.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 impl Plate {
@@ -245,9 +251,10 @@ impl Plate {
         let nd = self.nd;
         let n3 = self.asm.n3;
         let nall = self.asm.nall();
-        s.qa.fill(0.0);
-        s.qda.fill(0.0);
-        s.qdda.fill(0.0);
+        // (as slices: nalgebra's fill walks an iterator, ten times memset's cost)
+        for v in [&mut s.qa, &mut s.qda, &mut s.qdda] {
+            v.as_mut_slice().fill(0.0);
+        }
         if nd == 0 {
             return;
         }
@@ -332,19 +339,20 @@ impl Plate {
             None => (&a.c, &a.g, &a.fc, &a.fe),
         };
         let nt = fc.len();
-        let qa = s.qa.rows(0, nt);
-        let qda = s.qda.rows(0, nt);
-        let qdda = s.qdda.rows(0, nt);
-        let mut ta = s.ta.rows_mut(0, nt);
+        let (fc, fe) = (fc.as_slice(), fe.as_slice());
+        let qa = &s.qa.as_slice()[..nt];
+        let qda = &s.qda.as_slice()[..nt];
+        let qdda = &s.qdda.as_slice()[..nt];
+        let ta = &mut s.ta.as_mut_slice()[..nt];
         // C qa
-        ta.gemv(1.0, c, &qa, 0.0);
-        let j = a.j0 - 2.0 * fc.dot(&qa) - qa.dot(&ta);
-        let jdot = -2.0 * (fc.dot(&qda) + ta.dot(&qda));
+        gemv_slice(ta, c, qa);
+        let j = a.j0 - 2.0 * dot(fc, qa) - dot(qa, ta);
+        let jdot = -2.0 * (dot(fc, qda) + dot(ta, qda));
         // c(q) = f_e + G qa
-        ta.copy_from(fe);
-        ta.gemv(1.0, g, &qa, 1.0);
-        let h = ta.dot(&qda) + omega * j;
-        let tau = omega_dot * j + omega * jdot + ta.dot(&qdda);
+        gemv_slice(ta, g, qa);
+        ta.iter_mut().zip(fe).for_each(|(t, f)| *t += f);
+        let h = dot(ta, qda) + omega * j;
+        let tau = omega_dot * j + omega * jdot + dot(ta, qdda);
         (tau, h, j)
     }
 

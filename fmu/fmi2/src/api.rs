@@ -437,6 +437,7 @@ unsafe fn get_values<M: FmuModel, T>(
                 return inst.error(&e);
             }
         }
+        inst.model.before_get(ty, vrs);
         for (i, &r) in vrs.iter().enumerate() {
             if let Err(e) = get(inst, i, r) {
                 let name = inst.variable(ty, r).map(|v| v.name.clone()).unwrap_or_default();

@@ -276,6 +276,12 @@ pub trait FmuModel: Sized + Send + 'static {
     /// GUID. Must validate lengths and never panic on bad input.
     fn restore_state(&mut self, bytes: &[u8]) -> Result<(), String>;
 
+    /// The value references one fmi2Get* call is about to read, every one
+    /// of them valid, before the first is read: a model that computes its
+    /// outputs in groups can compute the groups they need together. An
+    /// error is left to the reads, which report it per variable.
+    fn before_get(&mut self, _ty: VarType, _vrs: &[u32]) {}
+
     /// fmi2Terminate: the simulation is over (values can still be read).
     fn terminate(&mut self) -> Result<(), ModelError> {
         Ok(())

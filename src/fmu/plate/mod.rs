@@ -33,7 +33,7 @@ use crate::hub::Profile;
 use crate::integrators::{IntegrationError, Tolerances};
 use crate::model::{Bounds, OutputGroups, Outputs, Plate, Scratch};
 use crate::simulation::{SavedSimulation, Simulation};
-use fmi2_layer::model::{FmuModel, ModelError, StepOutcome};
+use fmi2_layer::model::{FmuModel, ModelError, StepOutcome, VarType};
 use fmi2_layer::table::VariableTable;
 use serde::{Deserialize, Serialize};
 pub mod directional;
@@ -69,6 +69,9 @@ pub struct PlateFmu {
     /// Outputs of the current state computed so far, and which groups of
     /// them (each group is computed on its first read after a change).
     outputs: Option<(Outputs, OutputGroups)>,
+    /// How many times groups of outputs were computed (not part of the
+    /// FMU state).
+    output_evaluations: u64,
     /// Model Exchange: time and states as set by the master (see
     /// [`MeState`]); `None` in Co-Simulation and until the first Model
     /// Exchange state call, and dropped whenever the simulation is rebuilt.
@@ -125,6 +128,12 @@ fn structural_key(c: &Config) -> String {
 }
 
 impl PlateFmu {
+    /// How many times the instance computed groups of its outputs since it
+    /// was created (one fmi2GetReal computes every group it reads at once).
+    pub fn output_evaluations(&self) -> u64 {
+        self.output_evaluations
+    }
+
     /// A model for a configuration (the FMU reads it from resources/).
     pub fn from_config(cfg: Config) -> Result<PlateFmu, ModelError> {
         cfg.validate()?;
@@ -144,6 +153,7 @@ impl PlateFmu {
             tau_drive: 0.0,
             max_steps: DEFAULT_MAX_STEPS,
             outputs: None,
+            output_evaluations: 0,
             me: None,
             nominals: None,
             bounds: None,
@@ -349,13 +359,17 @@ impl PlateFmu {
         Ok(())
     }
 
-    /// The outputs with (at least) the groups `need` computed.
+    /// The outputs with (at least) the groups `need` computed. J_eff is
+    /// computed with τ (its slope at the same state), so the torque group
+    /// comes with it.
     fn current_outputs(&mut self, need: OutputGroups) -> Result<Outputs, ModelError> {
         if let Some((o, have)) = self.outputs {
             if have.contains(need) {
                 return Ok(o);
             }
         }
+        let need = if need.contains(OutputGroups::J_EFF) { need | OutputGroups::TORQUE } else { need };
+        self.output_evaluations += 1;
         let (w, wd) = self.hub_rates()?;
         self.ensure_sim()?;
         let sim = self.sim.as_mut().unwrap();
@@ -533,6 +547,20 @@ impl FmuModel for PlateFmu {
 
     fn table(&self) -> &VariableTable<Self> {
         &self.table
+    }
+
+    fn before_get(&mut self, ty: VarType, vrs: &[u32]) {
+        if ty != VarType::Real {
+            return;
+        }
+        let need = vrs
+            .iter()
+            .filter_map(|&r| variables::SCALAR_OUTPUTS.iter().find(|o| o.vr == r))
+            .fold(OutputGroups::NONE, |g, o| g | o.group);
+        if need != OutputGroups::NONE {
+            // an error is reported by the read of the variable that needs it
+            let _ = self.current_outputs(need);
+        }
     }
 
     fn reset(&mut self) -> Result<(), ModelError> {
