@@ -382,14 +382,21 @@ def part_h(args, bins: dict, work: Path, log) -> dict:
     share = np.max(np.abs((q_av - q_ref) * p), axis=0) / scale
     early = t <= 0.01 + 1e-12
     share_early = np.max(np.abs((q_av - q_ref)[early] * p), axis=0) / scale
-    total = float(np.max(np.abs(np.asarray(av["data"]["w_probe"]) - w)) / scale)
+    # w_probe is the level's output (with the waveform, docs/model.md §4.12), q its state (without)
+    w_av = np.asarray(av["data"]["w_probe"])
+    total = float(np.max(np.abs(w_av - w)) / scale)
+    total_10ms = float(np.max(np.abs(w_av - w)[early]) / scale)
+    state = float(np.max(np.abs(q_av @ p - w)) / scale)
+    state_10ms = float(np.max(np.abs(q_av @ p - w)[early]) / scale)
     freq = {}
     for name, q in (("nonlinear", q_ref), ("averaged", q_av)):
         c = zero_crossings(t, q[:, 0])
         freq[name] = float(math.pi / np.mean(np.diff(c)))
     amp = {f"q[{k + 1}]": float(np.max(np.abs(q_ref[:, k])) / H) for k in range(n)}
-    log(f"  (h) total {total:.2e}; shares {', '.join(f'{x:.1e}' for x in share)}; mode 1 {freq}")
-    return {"t_end": args.h_t_end, "total": total, "fit_residual": fit_residual, "share": [float(x) for x in share],
+    log(f"  (h) outputs {total:.2e} ({total_10ms:.2e} over 10 ms); state {state:.2e} ({state_10ms:.2e}); "
+        f"shares {', '.join(f'{x:.1e}' for x in share)}; mode 1 {freq}")
+    return {"t_end": args.h_t_end, "total": total, "total_10ms": total_10ms, "state": state, "state_10ms": state_10ms,
+            "fit_residual": fit_residual, "share": [float(x) for x in share],
             "share_10ms": [float(x) for x in share_early],
             "amplitude_ref_h": amp, "amplitude_av_h": {f"q[{k + 1}]": float(np.max(np.abs(q_av[:, k])) / H) for k in range(n)},
             "frequency": freq}
@@ -426,7 +433,7 @@ def part_b(args, bins: dict, work: Path, log) -> dict:
                 rigid = bd.pack({"level": "rigid"}, work, "b_rigid")
     exe = bd_c_loop(work)
     series = {k: [] for k in ["rigid", "rigid_outs", "plain_rigid", "c_rigid", "c_rigid_bare", *fmus, *[k + " outs" for k in fmus],
-                              *[k + " c" for k in fmus]]}
+                              *[k + " c" for k in fmus], *[k + " outs c" for k in fmus]]}
     for _ in range(args.repeats):
         series["rigid"].append(bd.ctypes_loop(rigid, steps, h, []))
         series["rigid_outs"].append(bd.ctypes_loop(rigid, steps, h, RIGID_OUTS))
@@ -436,6 +443,7 @@ def part_b(args, bins: dict, work: Path, log) -> dict:
             # the same work from C over the same steps of the spin-up (the
             # cached exponential's rebuilds depend on where in it they are)
             series[k + " c"].append(c_loop(exe, f, steps, h, []))
+            series[k + " outs c"].append(c_loop(exe, f, steps, h, OUTS))
         series["plain_rigid"].append(plain_loop(rigid, steps, h, RIGID_OUTS))
         series["c_rigid"].append(c_loop(exe, rigid, steps, h, RIGID_OUTS))
         series["c_rigid_bare"].append(c_loop(exe, rigid, steps, h, []))
@@ -444,12 +452,14 @@ def part_b(args, bins: dict, work: Path, log) -> dict:
     work_s = {k: med[k] - med["rigid"] for k in fmus}
     work_outs = {k: med[k + " outs"] - med["rigid_outs"] for k in fmus}
     work_c = {k: med[k + " c"] - med["c_rigid_bare"] for k in fmus}
+    work_outs_c = {k: med[k + " outs c"] - med["c_rigid"] for k in fmus}
     log(f"  (b) fmpy plain-loop overhead {overhead * 1e6:.1f} us/step (Python {med['plain_rigid'] * 1e6:.1f} - C {med['c_rigid'] * 1e6:.2f})")
     for k in fmus:
         log(f"  (b) {k}: work {work_s[k] * 1e6:.2f} us ({work_s[k] / overhead:.3f}), with outputs {work_outs[k] * 1e6:.2f} us "
-            f"({work_outs[k] / overhead:.3f}), from C {work_c[k] * 1e6:.2f} us ({work_c[k] / overhead:.3f})")
+            f"({work_outs[k] / overhead:.3f}), from C {work_c[k] * 1e6:.2f} us ({work_c[k] / overhead:.3f}), "
+            f"with outputs from C {work_outs_c[k] * 1e6:.2f} us ({work_outs_c[k] / overhead:.3f})")
     return {"steps": steps, "repeats": args.repeats, "median_s": med, "overhead_s": overhead, "work_s": work_s, "work_outputs_s": work_outs,
-            "work_c_s": work_c}
+            "work_c_s": work_c, "work_outputs_c_s": work_outs_c}
 
 
 def plain_loop(fmu: Path, steps: int, h: float, outputs: list[str]) -> float:
@@ -547,15 +557,19 @@ def write_md(doc: dict, path: Path) -> None:
               f"{', '.join(OUTS)}) on the FMU minus the same loop on the rigid-level FMU. Overhead = fmpy's plain FMU2Slave loop of "
               f"setReal/doStep/getReal on the rigid FMU, {b['median_s']['plain_rigid'] * 1e6:.1f} µs per step, minus the same calls from C "
               f"(scripts/dostep_loop.c), {b['median_s']['c_rigid'] * 1e6:.2f} µs: **{ov * 1e6:.1f} µs**.", "",
-              "The same work measured from C (last columns): the C loop of SetReal + DoStep over the same steps on the FMU minus the "
-              f"same on the rigid FMU, where the loop itself costs {b['median_s']['c_rigid_bare'] * 1e6:.2f} µs per step instead of "
-              "the ctypes loop's tens of µs, so the difference is less noisy.", "",
-              "| FMU (level, tree) | work per doStep (µs) | / overhead | with the 4 outputs (µs) | / overhead | work from C (µs) | / overhead |",
-              "|---|---|---|---|---|---|---|"]
+              "The same work measured from C (last columns): the C loop of SetReal + DoStep (+ GetReal of the same outputs) over the same "
+              "steps on the FMU minus the same on the rigid FMU (GetReal of tau_hub, J_eff, tau_state there), where the loop itself costs "
+              f"{b['median_s']['c_rigid_bare'] * 1e6:.2f} µs per step instead of the ctypes loop's tens of µs, so the difference is less noisy.", "",
+              "| FMU (level, tree) | work per doStep (µs) | / overhead | with the 4 outputs (µs) | / overhead | work from C (µs) | / overhead "
+              "| with the 4 outputs from C (µs) | / overhead |",
+              "|---|---|---|---|---|---|---|---|---|"]
         for k, w in b["work_s"].items():
-            wo, wc = b["work_outputs_s"][k], b.get("work_c_s", {}).get(k)
-            c_cols = f"{wc * 1e6:.2f} | {wc / ov:.3f}" if wc is not None else "– | –"
-            L.append(f"| {k} | {w * 1e6:.2f} | {w / ov:.3f} | {wo * 1e6:.2f} | {wo / ov:.3f} | {c_cols} |")
+            wo = b["work_outputs_s"][k]
+            cols = []
+            for key in ["work_c_s", "work_outputs_c_s"]:
+                wc = b.get(key, {}).get(k)
+                cols.append(f"{wc * 1e6:.2f} | {wc / ov:.3f}" if wc is not None else "– | –")
+            L.append(f"| {k} | {w * 1e6:.2f} | {w / ov:.3f} | {wo * 1e6:.2f} | {wo / ov:.3f} | {' | '.join(cols)} |")
         L += ["", "Targets: stiffened ≤ 0.1 of the overhead; nonlinear ≤ 1 (stretch 0.1, with the reduced level: the level averaged, "
                   "whose modelling error is part (f)).", ""]
     c = doc.get("c", {})
@@ -681,9 +695,12 @@ def write_md(doc: dict, path: Path) -> None:
     if "share" in hh:
         fr = hh["frequency"]
         L += [f"## (h) what the level averaged's error on the scene of (a) is made of (first {hh['t_end']:g} s, outputs every 2e-5 s)", "",
-              f"Error of w_probe against the level nonlinear (DOP853 at rtol 1e-13): {hh['total']:.2e} of its peak. Share of each modal "
-              "coordinate: max |p_k (q_k − q_k,ref)| / max |w_ref|, with w_probe = Σ p_k q_k (p fitted by least squares on the "
-              f"reference, residual {hh['fit_residual']:.0e}); amplitudes max |q_k| / h.", "",
+              f"Error of w_probe against the level nonlinear (DOP853 at rtol 1e-13): {hh['total']:.2e} of its peak "
+              f"({hh.get('total_10ms', float('nan')):.2e} over the first 10 ms). At the level averaged w_probe is an output that carries "
+              "the waveform the phase average drops (docs/model.md §4.12); the modal states q are the averaged coordinates, without it: "
+              f"probe·q is {hh.get('state', float('nan')):.2e} off ({hh.get('state_10ms', float('nan')):.2e} over the first 10 ms). "
+              "Share of each modal coordinate of the state's error: max |p_k (q_k − q_k,ref)| / max |w_ref|, with w_probe = Σ p_k q_k "
+              f"(p fitted by least squares on the reference, residual {hh['fit_residual']:.0e}); amplitudes max |q_k| / h.", "",
               "| coordinate | share of the error, first 10 ms | share, whole window | amplitude, nonlinear | amplitude, averaged |",
               "|---|---|---|---|---|"]
         for k, sh in enumerate(hh["share"]):
