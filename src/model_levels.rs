@@ -135,8 +135,8 @@ pub fn run(cfg: &Config, scene: &Scene, t_end: f64) -> Result<Run, RunError> {
     let profile = scene.profile.clone();
     let hub = move |t: f64| profile.eval(t);
     let (w0, wd0) = hub(0.0);
-    if !sim.settle_membrane(w0, wd0) {
-        let why = "initial.membrane \"equilibrium\": the membrane's balance is singular at the start".to_string();
+    if !sim.settle_start(w0, wd0) {
+        let why = crate::model::START_STATE_UNDEFINED.to_string();
         return Err(RunError::Integration {
             label: cfg.level.name().into(),
             source: crate::integrators::IntegrationError::BadArgument(why),

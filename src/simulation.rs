@@ -159,12 +159,13 @@ impl Simulation {
         }
     }
 
-    /// Apply `initial.membrane` ([`Plate::membrane_at_equilibrium`]) to
-    /// the current state for the hub rates (ω, ω̇) at its time, and restart
-    /// there. False (state unchanged) if the membrane's balance is singular.
-    pub fn settle_membrane(&mut self, omega: f64, omega_dot: f64) -> bool {
+    /// Take the current state as the physical start for the hub rates
+    /// (ω, ω̇) at its time ([`Plate::start_state`]: `initial.membrane`, the
+    /// level averaged's waveform) and restart there. False (state
+    /// unchanged) if the membrane's balance is singular.
+    pub fn settle_start(&mut self, omega: f64, omega_dot: f64) -> bool {
         let (mut q, mut qd) = (self.q().to_vec(), self.qd().to_vec());
-        if !self.plate.membrane_at_equilibrium(&mut q, &mut qd, omega, omega_dot) {
+        if !self.plate.start_state(&mut q, &mut qd, omega, omega_dot) {
             return false;
         }
         let t = self.t();

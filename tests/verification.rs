@@ -460,7 +460,7 @@ fn exprk_from_the_membrane_balance_on_a_coarse_in_plane_basis() {
         );
         let mut sim = Simulation::new(Plate::new(&cfg(&json)));
         let (w0, wd0) = hub(0.0);
-        assert!(sim.settle_membrane(w0, wd0));
+        assert!(sim.settle_start(w0, wd0));
         let mut w = Vec::new();
         sim.advance_observed(&hub, 0.2, u64::MAX / 4, 0.01, 0.01, &mut |_, q, _| w.push(q[0])).unwrap();
         w

@@ -657,10 +657,8 @@ fn simulate(cfg: &Config, scene: &Scene, out_path: &Path, outputs: &str) -> Resu
     let profile = scene.profile.clone();
     let hub = move |t: f64| profile.eval(t);
     let (w0, wd0) = hub(0.0);
-    if !sim.settle_membrane(w0, wd0) {
-        return Err(Fail::Numerical(
-            "initial.membrane \"equilibrium\": the membrane's balance is singular at the start".into(),
-        ));
+    if !sim.settle_start(w0, wd0) {
+        return Err(Fail::Numerical(rotating_plate::model::START_STATE_UNDEFINED.into()));
     }
     let mut row = Vec::new();
     let mut write_row =

@@ -124,6 +124,10 @@ pub(crate) struct Averaged {
     /// the modes its own motion drives, Ω_k² − ω_k² −= D_k A_k⁴
     /// ([`driven_second_order`]).
     d2: DVector<f64>,
+    /// Γ (n × n): `gamma[(j, k)]` is Γ_j of V4 ∋ Γ_j η_j η_k³, the cubic
+    /// force −Γ_j η_k³ of mode k's own motion on mode j (1/s² per (m·√kg)²;
+    /// the diagonal, mode k's own cube, unused).
+    gamma: DMatrix<f64>,
 }
 
 /// Distance (in ω_k²) from the 1:1 and 3:1 resonances inside which a driven
@@ -184,6 +188,17 @@ pub struct AvgScratch {
     dw: DVector<f64>,
     da2: DVector<f64>,
     dd: DVector<f64>,
+    /// The waveform ([`Averaged::waveform`]): Δη, Δη̇, Δη̈ (modal), then
+    /// Δq, Δq̇, Δq̈ (m, m/s, m/s²).
+    weta: DVector<f64>,
+    wetad: DVector<f64>,
+    wetadd: DVector<f64>,
+    pub(crate) wq: DVector<f64>,
+    pub(crate) wqd: DVector<f64>,
+    pub(crate) wqdd: DVector<f64>,
+    /// q + Δq, q̇ + Δq̇ (the energies' state).
+    pub(crate) qr: DVector<f64>,
+    pub(crate) qdr: DVector<f64>,
 }
 
 impl AvgScratch {
@@ -206,6 +221,14 @@ impl AvgScratch {
             dw: z(),
             da2: z(),
             dd: z(),
+            weta: z(),
+            wetad: z(),
+            wetadd: z(),
+            wq: z(),
+            wqd: z(),
+            wqdd: z(),
+            qr: z(),
+            qdr: z(),
         }
     }
 }
@@ -256,13 +279,14 @@ impl Averaged {
         // V4 along each mode, and Γ_j of V4 ∋ Γ_j η_j η_k³ from the modal
         // force there, −Γ_j s³ at η = s e_k
         let w2v: Vec<f64> = w2.iter().copied().collect();
-        let (mut own, mut d2) = (vec![0.0; n], DVector::zeros(n));
+        let (mut own, mut d2, mut gm) = (vec![0.0; n], DVector::zeros(n), DMatrix::zeros(n, n));
         for k in 0..n {
             let q = col(k, scale[k]);
             let fk = force(&q);
             own[k] = energy(&q, &fk);
             let gamma: Vec<f64> = (phi.transpose() * &fk).iter().map(|g| -g / scale[k].powi(3)).collect();
             d2[k] = driven_second_order(k, &gamma, &w2v);
+            gm.column_mut(k).copy_from_slice(&gamma);
         }
         done(n);
         let mut b = DMatrix::zeros(n, n);
@@ -281,8 +305,8 @@ impl Averaged {
         }
         let all = [&phi, &phit_m, &b].iter().all(|a| a.iter().all(|v| v.is_finite()))
             && [&w2, &c, &e, &bc, &be].iter().all(|a| a.iter().all(|v| v.is_finite()));
-        let all = all && d2.iter().all(|v| v.is_finite());
-        all.then(|| Averaged { phi: MatVec::new(phi), phit_m: MatVec::new(phit_m), w2, c, e, bc, be, b, d2 })
+        let all = all && d2.iter().chain(gm.iter()).all(|v| v.is_finite());
+        all.then(|| Averaged { phi: MatVec::new(phi), phit_m: MatVec::new(phit_m), w2, c, e, bc, be, b, d2, gamma: gm })
     }
 
     /// Number of modes.
@@ -531,6 +555,76 @@ impl Averaged {
         self.phi.gemv(&mut qd[..n], 1.0, s.t2.as_slice(), 1.0);
     }
 
+    /// The waveform the phase average drops, a near-identity map of the
+    /// state added to the outputs (docs/model.md §4.12), to first order in
+    /// the von Kármán terms, so in the modes and frequencies at rest: it
+    /// depends on (q, q̇) alone, not on the hub's rates (J_eff, the slope of
+    /// τ in Ω̇, needs no term for it). With x_k = η_k and u_k = η̇_k/ω_k
+    /// (x = A cos θ, u = −A sin θ, θ̇ = ω_k, A_k² = x_k² + u_k²):
+    /// - mode k's third harmonic, Δη_k = −B_kk x u²/(6ω_k²)
+    ///   = a₃ (cos 3θ − cos θ) with a₃ = B_kk A³/(24ω_k²) (Duffing's
+    ///   βA³/(32ω²)); zero at a turning point, where the state's amplitude
+    ///   is the physical one;
+    /// - each mode j's response off resonance to mode k's cube,
+    ///   −Γ_j η_k³ = −Γ_j A³ (¾ cos θ + ¼ cos 3θ):
+    ///   Δη_j = −Γ_j [¾ A² x/(ω_j² − Ω_k²) + ¼ (4x³ − 3A²x)/(ω_j² − 9Ω_k²)];
+    ///
+    /// and their first and second derivatives in time along the oscillation
+    /// (ẋ = ω u, u̇ = −ω x). A mode j within [`RESONANCE_GAP`] of 1:1 or 3:1
+    /// with mode k is left out, as in [`driven_second_order`]. Units: B and
+    /// Γ in 1/s² per (m·√kg)², so Δη is in m·√kg. Into s.wq, s.wqd, s.wqdd
+    /// (Φ Δη, Φ Δη̇, Φ Δη̈: m, m/s, m/s²). No allocation.
+    pub(crate) fn waveform(&self, q: &[f64], qd: &[f64], s: &mut AvgScratch) {
+        let n = self.len();
+        self.phit_m.gemv(s.x.as_mut_slice(), 1.0, &q[..n], 0.0);
+        self.phit_m.gemv(s.v.as_mut_slice(), 1.0, &qd[..n], 0.0);
+        s.weta.fill(0.0);
+        s.wetad.fill(0.0);
+        s.wetadd.fill(0.0);
+        for k in 0..n {
+            let wk2 = self.w2[k];
+            if wk2 <= 0.0 {
+                continue;
+            }
+            let (big, big2) = (wk2.sqrt(), wk2);
+            let (x, u) = (s.x[k], s.v[k] / big);
+            let a2 = x * x + u * u;
+            let c = -self.b[(k, k)] / (6.0 * wk2);
+            s.weta[k] += c * x * u * u;
+            s.wetad[k] += c * big * (u * u * u - 2.0 * x * x * u);
+            s.wetadd[k] += c * big2 * (2.0 * x * x * x - 7.0 * x * u * u);
+            // A² x = A³ cos θ and 4x³ − 3A²x = A³ cos 3θ, their rates
+            let (c1, c3) = (a2 * x, 4.0 * x * x * x - 3.0 * a2 * x);
+            let (r1, r3) = (big * a2 * u, big * u * (12.0 * x * x - 3.0 * a2));
+            for j in 0..n {
+                let wj2 = self.w2[j];
+                let (d1, d3) = (wj2 - big2, wj2 - 9.0 * big2);
+                if j == k || wj2 <= 0.0 || d1.abs() < RESONANCE_GAP * wk2 || d3.abs() < RESONANCE_GAP * wk2 {
+                    continue;
+                }
+                let (g, p, r) = (self.gamma[(j, k)], 0.75 / d1, 0.25 / d3);
+                s.weta[j] -= g * (p * c1 + r * c3);
+                s.wetad[j] -= g * (p * r1 + r * r3);
+                s.wetadd[j] += g * big2 * (p * c1 + 9.0 * r * c3);
+            }
+        }
+        self.phi.gemv(s.wq.as_mut_slice(), 1.0, s.weta.as_slice(), 0.0);
+        self.phi.gemv(s.wqd.as_mut_slice(), 1.0, s.wetad.as_slice(), 0.0);
+        self.phi.gemv(s.wqdd.as_mut_slice(), 1.0, s.wetadd.as_slice(), 0.0);
+    }
+
+    /// The state whose outputs ([`Averaged::waveform`] added) are the
+    /// physical start (q, q̇): q − Δq, q̇ − Δq̇ at it, to first order in the
+    /// waveform (in place).
+    pub(crate) fn start(&self, q: &mut [f64], qd: &mut [f64], s: &mut AvgScratch) {
+        self.waveform(q, qd, s);
+        let n = self.len();
+        for i in 0..n {
+            q[i] -= s.wq[i];
+            qd[i] -= s.wqd[i];
+        }
+    }
+
     /// The frequency shifts δ_k (rad/s) at (q, q̇, Ω, Ω̇), by rising ω_k,0.
     #[cfg(test)]
     pub(crate) fn shifts_at(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, s: &mut AvgScratch) -> Vec<f64> {
@@ -665,6 +759,43 @@ mod tests {
         assert!(e_st > 1.0, "stiffened against nonlinear: {e_st}");
         assert!(e_av < 0.005, "averaged against nonlinear: {e_av}");
         assert!(e_split < 1e-6, "split flow against the averaged equation: {e_split}");
+    }
+
+    /// The waveform on the outputs (`Averaged::waveform`): the paper's
+    /// spin-up from q₁(0) = 0.1 h over its first 20 ms (five periods of the
+    /// first mode), w_probe of the level averaged started at
+    /// `Plate::start_state`, against the level nonlinear. The outputs carry
+    /// mode 1's third harmonic and mode (3,1)'s response to mode 1's cube:
+    /// 7.6e-5 of the peak off (measured; bound 2e-4), where probe·q of the
+    /// same run, without them, is 1.7e-3 off; at t = 0 the outputs are the
+    /// given start (4e-16 of it, measured: mode 1 starts at rest, where its
+    /// own harmonic vanishes).
+    #[test]
+    fn the_waveform_restores_the_harmonics() {
+        use crate::model::outputs::OutputGroups;
+        let hub = |t: f64| crate::hub::Scene::paper().profile.eval(t);
+        let (t_end, dt) = (0.02, 2e-5);
+        let nl = probe(&paper_start(Level::Nonlinear, Method::Dop853, 1e-12), &hub, t_end, dt);
+        let cfg = paper_start(Level::Averaged, Method::Auto, 1e-10);
+        let plate = Plate::new(&cfg);
+        let mut sim = Simulation::new(plate.clone());
+        let (w0, wd0) = hub(0.0);
+        assert!(sim.settle_start(w0, wd0));
+        let mut s = plate.scratch();
+        let pr = plate.asm.probe.clone();
+        let start = plate.outputs_in(sim.q(), sim.qd(), w0, wd0, OutputGroups::PROBE, &mut s).w_probe;
+        let given = pr.dot(&nalgebra::DVector::from_column_slice(&cfg.initial.q));
+        assert!(((start - given) / given).abs() < 1e-7, "the outputs at the start: {start} m, given {given} m");
+        let (mut with, mut without) = (Vec::new(), Vec::new());
+        sim.advance_observed(&hub, t_end, u64::MAX, dt, dt, &mut |t, q, qd| {
+            let (om, omd) = hub(t);
+            with.push(plate.outputs_in(q, qd, om, omd, OutputGroups::PROBE, &mut s).w_probe);
+            without.push(pr.dot(&nalgebra::DVector::from_column_slice(q)));
+        })
+        .unwrap();
+        let (e_with, e_without) = (max_diff(&with, &nl), max_diff(&without, &nl));
+        assert!(e_with < 2e-4, "w_probe with the waveform against nonlinear: {e_with}");
+        assert!(e_without > 1e-3, "probe·q without it: {e_without}");
     }
 
     /// A hard spin-up from rest whose acceleration rises smoothly to

@@ -40,6 +40,9 @@ pub use outputs::{OutputGroups, Outputs};
 pub(crate) use quadratic::{condensed_pays, full_pairs_pay, quadratic_pays, FullPairs, Quadratic};
 pub use torque_hub::{HubSolve, TorqueSystem};
 
+/// Why [`Plate::start_state`] refused a start (its message).
+pub const START_STATE_UNDEFINED: &str = "the start state is not defined at the start's hub rates: with initial.membrane \"equilibrium\" the membrane's balance is singular, or at the level averaged the waveform is not finite";
+
 use crate::config::{Config, Level};
 use crate::cost::{self, stage, Progress};
 use matvec::MatVec;
@@ -881,6 +884,28 @@ impl Plate {
         for i in 0..nm {
             q[n3 + i] += qm[i];
             qd[n3 + i] += qdm[i];
+        }
+        true
+    }
+
+    /// The model's state for a physical start (q, q̇) at the hub rates
+    /// (ω, ω̇), in place: `initial.membrane` ([`Plate::membrane_at_equilibrium`]),
+    /// and at the level averaged the state whose outputs, which carry the
+    /// waveform the phase average drops, start at (q, q̇) (to first order
+    /// in the waveform; `Averaged::start`). False (state unchanged) if the
+    /// membrane's balance is singular or the state not finite.
+    pub fn start_state(&self, q: &mut [f64], qd: &mut [f64], omega: f64, omega_dot: f64) -> bool {
+        if !self.membrane_at_equilibrium(q, qd, omega, omega_dot) {
+            return false;
+        }
+        if let Some(av) = &self.avg {
+            let (mut q2, mut qd2) = (q.to_vec(), qd.to_vec());
+            av.start(&mut q2, &mut qd2, &mut self.scratch().avg);
+            if !q2.iter().chain(&qd2).all(|v| v.is_finite()) {
+                return false;
+            }
+            q.copy_from_slice(&q2);
+            qd.copy_from_slice(&qd2);
         }
         true
     }

@@ -133,12 +133,16 @@ impl Plate {
     ) -> Outputs {
         let mut o = Outputs::NAN;
         let n3 = self.asm.n3;
+        let wave = g != OutputGroups::NONE && self.waveform(q, qd, s);
         if g.contains(OutputGroups::PROBE) {
             o.w_probe = if self.nd > 0 { self.asm.probe.dot(&DVectorView::from_slice(&q[..n3], n3)) } else { 0.0 };
+            if wave {
+                o.w_probe += self.asm.probe.dot(&s.avg.wq.rows(0, n3));
+            }
         }
         let want_jeff = g.contains(OutputGroups::J_EFF);
         if want_jeff || g.contains(OutputGroups::TORQUE) {
-            let (tau, h, j_axis) = self.torque(q, qd, omega, omega_dot, s);
+            let (tau, h, j_axis) = self.torque_with(q, qd, omega, omega_dot, s, wave);
             if g.contains(OutputGroups::TORQUE) {
                 (o.tau_hub, o.h_axis, o.j_axis) = (tau, h, j_axis);
             }
@@ -167,9 +171,23 @@ impl Plate {
             }
         }
         if g.contains(OutputGroups::ENERGIES) {
-            (o.kinetic, o.strain, o.jacobi) = self.energies(q, qd, omega, omega_dot, s);
+            (o.kinetic, o.strain, o.jacobi) = self.energies_with(q, qd, omega, omega_dot, s, wave);
         }
         o
+    }
+
+    /// At the level averaged, the waveform its phase average drops
+    /// (`Averaged::waveform`) at (q, q̇) into s.avg.wq, s.avg.wqd, s.avg.wqdd,
+    /// and true: the outputs are those of q + Δq, q̇ + Δq̇, q̈ + Δq̈. False
+    /// at the other levels.
+    fn waveform(&self, q: &[f64], qd: &[f64], s: &mut Scratch) -> bool {
+        match &self.avg {
+            Some(av) if self.nd > 0 => {
+                av.waveform(q, qd, &mut s.avg);
+                true
+            }
+            _ => false,
+        }
     }
 
     /// ∂τ/∂ω̇ at the stiffened level, analytically. With the reduced
@@ -247,7 +265,9 @@ impl Plate {
 
     /// Fill s.qa, s.qda, s.qdda (all fields) for the level; q̈ of the
     /// dynamic dofs from the equations of motion at ω̇.
-    fn all_field_state(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, s: &mut Scratch) {
+    /// With `wave` (the level averaged, [`Plate::waveform`] computed) the
+    /// waveform is added to q, q̇ and q̈.
+    fn all_field_state(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, s: &mut Scratch, wave: bool) {
         let nd = self.nd;
         let n3 = self.asm.n3;
         let nall = self.asm.nall();
@@ -263,6 +283,11 @@ impl Plate {
         s.qa.rows_mut(0, nd).copy_from_slice(q);
         s.qda.rows_mut(0, nd).copy_from_slice(qd);
         s.qdda.rows_mut(0, nd).copy_from_slice(&qdd);
+        if wave {
+            s.qa.rows_mut(0, nd).axpy(1.0, &s.avg.wq, 1.0);
+            s.qda.rows_mut(0, nd).axpy(1.0, &s.avg.wqd, 1.0);
+            s.qdda.rows_mut(0, nd).axpy(1.0, &s.avg.wqdd, 1.0);
+        }
         let nm = nall - n3;
         match self.level {
             Level::Nonlinear if self.red.is_some() => {
@@ -330,9 +355,24 @@ impl Plate {
         s.qdd = qdd;
     }
 
-    /// (τ, H, J) at state (q, q̇) and hub rates (ω, ω̇).
+    /// (τ, H, J) at state (q, q̇) and hub rates (ω, ω̇) (at the level
+    /// averaged with its waveform).
     pub fn torque(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, s: &mut Scratch) -> (f64, f64, f64) {
-        self.all_field_state(q, qd, omega, omega_dot, s);
+        let wave = self.waveform(q, qd, s);
+        self.torque_with(q, qd, omega, omega_dot, s, wave)
+    }
+
+    /// [`Plate::torque`] with the waveform computed or not (`wave`).
+    fn torque_with(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        omega: f64,
+        omega_dot: f64,
+        s: &mut Scratch,
+        wave: bool,
+    ) -> (f64, f64, f64) {
+        self.all_field_state(q, qd, omega, omega_dot, s, wave);
         let a = &self.asm;
         let (c, g, fc, fe) = match &self.red {
             Some(r) => (&r.c, &r.g, &r.fc, &r.fe),
@@ -356,8 +396,38 @@ impl Plate {
         (tau, h, j)
     }
 
-    /// (T2, U_b + U_m, 𝓗) (J).
+    /// (T2, U_b + U_m, 𝓗) (J) (at the level averaged of the state with its
+    /// waveform).
     pub fn energies(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, s: &mut Scratch) -> (f64, f64, f64) {
+        let wave = self.waveform(q, qd, s);
+        self.energies_with(q, qd, omega, omega_dot, s, wave)
+    }
+
+    /// [`Plate::energies`] with the waveform computed or not (`wave`).
+    fn energies_with(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        omega: f64,
+        omega_dot: f64,
+        s: &mut Scratch,
+        wave: bool,
+    ) -> (f64, f64, f64) {
+        if wave {
+            let (mut qr, mut qdr) = (std::mem::take(&mut s.avg.qr), std::mem::take(&mut s.avg.qdr));
+            qr.copy_from_slice(q);
+            qr += &s.avg.wq;
+            qdr.copy_from_slice(qd);
+            qdr += &s.avg.wqd;
+            let e = self.energies_of(qr.as_slice(), qdr.as_slice(), omega, omega_dot, s);
+            (s.avg.qr, s.avg.qdr) = (qr, qdr);
+            return e;
+        }
+        self.energies_of(q, qd, omega, omega_dot, s)
+    }
+
+    /// The energies of exactly (q, q̇).
+    fn energies_of(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, s: &mut Scratch) -> (f64, f64, f64) {
         let nd = self.nd;
         if nd == 0 {
             return (0.0, 0.0, 0.0);

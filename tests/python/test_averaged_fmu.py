@@ -50,8 +50,10 @@ def test_model_exchange_integrates_the_same_model(plate, tmp_path):
     fmu = pack_fmu(plate, {"level": "averaged", **START}, tmp_path, "me")
     cs = fmpy.simulate_fmu(str(fmu.path), fmi_type="CoSimulation", stop_time=t_end, output_interval=1e-3,
                            input=_spinup(t_end), output=["w_probe"])
+    # rtol 1e-8: the start carries the free oscillation of the modes mode 1 drives (q[3] ~ 1.8e-7 m, from the waveform,
+    # docs/model.md §4.12), which CVode at 1e-10 resolves with more than its 500 steps per 1 ms output interval
     me = fmpy.simulate_fmu(str(fmu.path), fmi_type="ModelExchange", stop_time=t_end, output_interval=1e-3,
-                           input=_spinup(t_end), output=["w_probe"], relative_tolerance=1e-10)
+                           input=_spinup(t_end), output=["w_probe"], relative_tolerance=1e-8)
     a, b = me["w_probe"], np.interp(me["time"], cs["time"], cs["w_probe"])
     peak = np.max(np.abs(b))
     err = np.max(np.abs(a - b)) / peak

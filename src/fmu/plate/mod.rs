@@ -255,11 +255,8 @@ impl PlateFmu {
             let nd = plate.nd;
             let mut q0 = if self.cfg.initial.q.is_empty() { vec![0.0; nd] } else { self.cfg.initial.q.clone() };
             let mut qd0 = if self.cfg.initial.qd.is_empty() { vec![0.0; nd] } else { self.cfg.initial.qd.clone() };
-            if !plate.membrane_at_equilibrium(&mut q0, &mut qd0, self.omega, self.omega_dot) {
-                return Err(
-                    "initial.membrane \"equilibrium\": the membrane's balance is singular at the start's hub rates"
-                        .into(),
-                );
+            if !plate.start_state(&mut q0, &mut qd0, self.omega, self.omega_dot) {
+                return Err(crate::model::START_STATE_UNDEFINED.into());
             }
             let labels = &self.labels;
             bounds

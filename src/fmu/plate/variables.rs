@@ -758,6 +758,12 @@ pub fn table(cfg: &Config, labels: &[String]) -> VariableTable<PlateFmu> {
                 "angular_momentum" => vec![w],
                 _ => vec![],
             },
+            // averaged: the outputs carry the waveform (docs/model.md
+            // §4.12), a function of q and qd, so the probe, T2 and U see
+            // both (J(q) does not move with qd: measured by the
+            // directional-derivative test)
+            "w_probe" | "energy.kinetic" if c.level == Level::Averaged => plate_states.clone(),
+            "energy.strain" if c.level == Level::Averaged => plate_states.iter().copied().chain([w]).collect(),
             "w_probe" => transverse_states.clone(),
             "energy.kinetic" => qd_states.clone(),
             "energy.strain" | "J_axis" | "J_eff" if !condensed => q_states.clone(),
