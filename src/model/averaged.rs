@@ -66,12 +66,18 @@
 //! the average drops (on the fast spin-up of docs/bench/model_levels.md
 //! the split flow is the closer of the two to the level nonlinear).
 //!
+//! **Outputs.** The phase average drops the waveform: each mode's third
+//! harmonic and the modes' off-resonance response to another mode's cube
+//! (~1e-3 of the peak each on the paper's scene, docs/bench/nonlinear.md
+//! (h)). [`Averaged::waveform`] restores both on the outputs as a map of
+//! the state (q, q̇) alone, and [`Averaged::start`] gives the state whose
+//! outputs are a given physical start.
+//!
 //! **Limits.** Not modelled: the second order of the cross terms, the
-//! harmonics (3ω, ω_a ± ω_b ± ω_c) and the modes' off-resonance response to
-//! them (the waveform: ~1e-3 of the peak each on the paper's scene,
-//! docs/bench/nonlinear.md (h)), and internal resonances among the modes
+//! harmonics of the cross terms (ω_a ± 2ω_b) and the response to products
+//! of different modes, and internal resonances among the modes
 //! (a driven mode within [`RESONANCE_GAP`] of 1:1 or 3:1 is left out of
-//! D_k);
+//! D_k and of the waveform);
 //! `plate recommend` and docs/bench/model_levels.md measure the error
 //! against the level nonlinear. A mode whose stiffened ω_k² falls below a
 //! quarter of its value at rest (near buckling under the hub's loads) is
