@@ -16,7 +16,8 @@
 //! of that quartic. (Duffing η̈ + ω²η + βη³ = 0: δ = 3βA²/(8ω).) Each
 //! mode's own shift gets its second order from Lindstedt's series for a
 //! Duffing oscillator released from rest at A, −(7/12) δ_kk²/ω_k
-//! ([`SECOND_ORDER`]), and a second from the modes j its own motion drives
+//! ([`SECOND_ORDER`]) and its third order +(3/4) δ_kk³/ω_k² ([`THIRD_ORDER`],
+//! in a Padé form of the two), and a second from the modes j its own motion drives
 //! off resonance through the terms Γ_j η_j η_k³ of V4 (the response of
 //! mode j to η_k³ acting back on mode k): Ω_k² − ω_k² −= D_k A_k⁴
 //! ([`driven_second_order`], D_k from one membrane force per mode; on the
@@ -100,6 +101,37 @@ const SWEEPS: usize = 4;
 /// fundamental's for the model's own harmonic states: with 7/12, a start
 /// from rest gets the nonlinear level's frequency to second order.
 const SECOND_ORDER: f64 = 7.0 / 12.0;
+
+/// The third order of the same series,
+/// Ω = ω (1 + ε − (7/12) ε² + (3/4) ε³ + …) (81/2048 in μ; checked against
+/// a numerical period: the remainder is O(μ⁴)). On the paper's plate at 0.1 h (ε ≈ 6e-3) it is most of the
+/// 1.7e-7 of mode 1's frequency the second order leaves, and over 5 s of
+/// the paper's scene that phase was most of the error. Like the driven
+/// modes' second order it belongs to an oscillation, not to a held
+/// deflection (on the fast spin-up of docs/bench/model_levels.md, applied
+/// to the whole amplitude it took w_probe from 0.15 to 0.25 off the level
+/// nonlinear): see [`own_series`].
+const THIRD_ORDER: f64 = 0.75;
+
+/// The second and third orders of mode k's own shift in units of ω_k:
+/// −(7/12) r² + (3/4) r_o³ / (1 + (9/7) r_o), with r = δ_kk/ω_k of the
+/// amplitude A_k and r_o that of the oscillation's amplitude (A_k itself in
+/// the equation, ρ_k in the split form). The third order is taken in the
+/// form that makes the two, where r_o = r, the Padé form
+/// −(7/12) r² / (1 + (9/7) r) of the series: the same expansion, never
+/// positive, below the second order at large r (r ≥ 0: the membrane
+/// energy V4 is not negative).
+fn own_series(r: f64, r_o: f64) -> f64 {
+    let a = THIRD_ORDER / SECOND_ORDER;
+    SECOND_ORDER * (-r * r + a * r_o * r_o * r_o / (1.0 + a * r_o))
+}
+
+/// d/dr of [`own_series`]`(r, r)`, the Padé form −(7/12) r² / (1 + (9/7) r).
+fn own_series_slope(r: f64) -> f64 {
+    let a = THIRD_ORDER / SECOND_ORDER;
+    let den = 1.0 + a * r;
+    -SECOND_ORDER * r * (2.0 + a * r) / (den * den)
+}
 
 /// (x, u) turned by the angle a (rad): the phase of an oscillation
 /// x = A cos θ, u = −A sin θ advanced by a.
@@ -329,11 +361,12 @@ impl Averaged {
         for k in 0..self.len() {
             let w = s.w[k];
             s.d[k] = if w > 0.0 {
-                // the own shift's second order, −(7/12) δ_kk²/ω_k (Lindstedt)
+                // the own shift's second and third orders (Lindstedt, `own_series`)
                 let own = 0.5 * self.b[(k, k)] * s.a2[k] / w;
                 let o2 = if split { s.rho2[k] } else { s.a2[k] };
                 let driven = 0.5 * self.d2[k] * o2 * o2 / w;
-                (0.5 * s.d[k] / w - SECOND_ORDER * own * own / w - driven).max(-0.5 * w)
+                let own_o = 0.5 * self.b[(k, k)] * o2 / w;
+                (0.5 * s.d[k] / w + w * own_series(own / w, own_o / w) - driven).max(-0.5 * w)
             } else {
                 0.0
             };
@@ -425,7 +458,7 @@ impl Averaged {
                     (s.a2[k], s.da2[k]) = (0.0, 0.0);
                 }
             }
-            // the tangent of `shifts`: δ_k = ½(B A²)_k/ω_k − c o_k²/ω_k, o_k = ½ B_kk A_k²/ω_k
+            // the tangent of `shifts`: δ_k = ½(B A²)_k/ω_k − c₂ o_k²/ω_k + c₃ o_k³/ω_k² − ½ D_k A_k⁴/ω_k, o_k = ½ B_kk A_k²/ω_k
             s.d.gemv(1.0, &self.b, &s.a2, 0.0);
             s.dd.gemv(1.0, &self.b, &s.da2, 0.0);
             for k in 0..n {
@@ -438,11 +471,9 @@ impl Averaged {
                     let (a2, da2) = (s.a2[k], s.da2[k]);
                     let driven = 0.5 * self.d2[k] * a2 * a2 / w;
                     let ddriven = self.d2[k] * a2 * da2 / w - driven * dw / w;
-                    let raw = 0.5 * sk / w - SECOND_ORDER * own * own / w - driven;
-                    let draw = 0.5 * dsk / w
-                        - 0.5 * sk * dw / (w * w)
-                        - SECOND_ORDER * (2.0 * own * down / w - own * own * dw / (w * w))
-                        - ddriven;
+                    let (g, dg) = (own_series(own / w, own / w), own_series_slope(own / w));
+                    let raw = 0.5 * sk / w + w * g - driven;
+                    let draw = 0.5 * dsk / w - 0.5 * sk * dw / (w * w) + dw * g + dg * (down - own * dw / w) - ddriven;
                     (s.d[k], s.dd[k]) = if raw >= -0.5 * w { (raw, draw) } else { (-0.5 * w, -0.5 * dw) };
                 } else {
                     (s.d[k], s.dd[k]) = (0.0, 0.0);
@@ -466,7 +497,8 @@ impl Averaged {
         }
         let bkk = self.b[(k, k)];
         let own = 0.5 * bkk * a2 / w;
-        let dd = 0.5 * bkk / w - SECOND_ORDER * 2.0 * own * (0.5 * bkk / w) / w;
+        // the oscillation's terms (the third order, D) have no slope here
+        let dd = (0.5 * bkk / w) * (1.0 - 2.0 * SECOND_ORDER * own / w);
         2.0 * (w + d) * dd
     }
 
@@ -686,8 +718,9 @@ mod tests {
     /// The shift of the first mode's frequency that the level nonlinear
     /// shows in a free vibration from rest (zero crossings over 40 periods)
     /// is the averaged δ₁ of the start: alone at 0.05 h and 0.1 h to 0.01 %
-    /// (measured 0.0035 % and 0.0019 %: the own shift to second order with
-    /// the modes it drives; without those 0.013 % and 0.038 %), and
+    /// (measured 0.0037 % and 0.0009 %: the own shift to third order and
+    /// the modes it drives; 0.0035 % and 0.0019 % without the third order,
+    /// 0.013 % and 0.038 % also without the driven modes), and
     /// with the second mode carrying 0.1 h (the cross term B₁₂, first order
     /// only) to 1.5 % (measured 0.78 %). The coefficients from the membrane
     /// energy against an integration of the membrane force.
@@ -802,6 +835,33 @@ mod tests {
         let (e_with, e_without) = (max_diff(&with, &nl), max_diff(&without, &nl));
         assert!(e_with < 2e-4, "w_probe with the waveform against nonlinear: {e_with}");
         assert!(e_without > 1e-3, "probe·q without it: {e_without}");
+    }
+
+    /// The paper's spin-up from q₁(0) = 0.1 h over its first second (1550
+    /// periods of mode 1): the outputs of the level averaged stay within
+    /// 1.2e-4 of the level nonlinear's peak (7.7e-5 measured, the waveform's
+    /// own error, as over the first 20 ms), where with mode 1's own shift to
+    /// second order only (1.7e-7 of its frequency off) the phase drifts to
+    /// 2.9e-4 (measured with [`THIRD_ORDER`] = 0).
+    #[test]
+    fn the_paper_scene_keeps_its_phase_over_a_second() {
+        use crate::model::outputs::OutputGroups;
+        let hub = |t: f64| crate::hub::Scene::paper().profile.eval(t);
+        let (t_end, dt) = (1.0, 1e-3);
+        let nl = probe(&paper_start(Level::Nonlinear, Method::Dop853, 1e-12), &hub, t_end, dt);
+        let plate = Plate::new(&paper_start(Level::Averaged, Method::Auto, 1e-10));
+        let mut sim = Simulation::new(plate.clone());
+        let (w0, wd0) = hub(0.0);
+        assert!(sim.settle_start(w0, wd0));
+        let mut s = plate.scratch();
+        let mut av = Vec::new();
+        sim.advance_observed(&hub, t_end, u64::MAX, dt, dt, &mut |t, q, qd| {
+            let (om, omd) = hub(t);
+            av.push(plate.outputs_in(q, qd, om, omd, OutputGroups::PROBE, &mut s).w_probe);
+        })
+        .unwrap();
+        let e = max_diff(&av, &nl);
+        assert!(e < 1.2e-4, "averaged against nonlinear over 1 s: {e}");
     }
 
     /// A hard spin-up from rest whose acceleration rises smoothly to
