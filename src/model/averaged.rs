@@ -113,24 +113,40 @@ const SECOND_ORDER: f64 = 7.0 / 12.0;
 /// nonlinear): see [`own_series`].
 const THIRD_ORDER: f64 = 0.75;
 
+/// Where the third order of [`own_series`] fades: r_o ≈ [`THIRD_TAPER`]
+/// and above (r_o = δ_kk/ω_k of the oscillation). The third order is the
+/// leading remainder of a weakly nonlinear oscillation only (ε ≈ 6e-3 on the
+/// paper's scene, where the taper takes 1.4 % of it); far outside that
+/// range it broke the split flow's conservation of each mode's amplitude
+/// (the hard case averaged_far_out, released at 1 h, r ≈ 0.6: the amplitude
+/// grew by 70 % over 0.2 s under an ω̇ square wave), which the second order
+/// alone keeps.
+const THIRD_TAPER: f64 = 0.05;
+
 /// The second and third orders of mode k's own shift in units of ω_k:
-/// −(7/12) r² + (3/4) r_o³ / (1 + (9/7) r_o), with r = δ_kk/ω_k of the
-/// amplitude A_k and r_o that of the oscillation's amplitude (A_k itself in
-/// the equation, ρ_k in the split form). The third order is taken in the
-/// form that makes the two, where r_o = r, the Padé form
-/// −(7/12) r² / (1 + (9/7) r) of the series: the same expansion, never
-/// positive, below the second order at large r (r ≥ 0: the membrane
-/// energy V4 is not negative).
+/// −(7/12) r² + (3/4) r_o³ / ((1 + (9/7) r_o)(1 + (r_o/R)²)), R =
+/// [`THIRD_TAPER`], with r = δ_kk/ω_k of the amplitude A_k and r_o that of
+/// the oscillation's amplitude (A_k itself in the equation, ρ_k in the
+/// split form). Where r_o = r and r ≪ R that is the Padé form
+/// −(7/12) r² / (1 + (9/7) r) of the series, the same expansion to third
+/// order; it is never positive, and below the second order at large r
+/// (r ≥ 0: the membrane energy V4 is not negative).
 fn own_series(r: f64, r_o: f64) -> f64 {
-    let a = THIRD_ORDER / SECOND_ORDER;
-    SECOND_ORDER * (-r * r + a * r_o * r_o * r_o / (1.0 + a * r_o))
+    SECOND_ORDER * (-r * r + third(r_o).0)
 }
 
-/// d/dr of [`own_series`]`(r, r)`, the Padé form −(7/12) r² / (1 + (9/7) r).
-fn own_series_slope(r: f64) -> f64 {
+/// (3/4)/(7/12) r³ / ((1 + (9/7) r)(1 + (r/R)²)) and its derivative in r.
+fn third(r: f64) -> (f64, f64) {
     let a = THIRD_ORDER / SECOND_ORDER;
-    let den = 1.0 + a * r;
-    -SECOND_ORDER * r * (2.0 + a * r) / (den * den)
+    let (p, q) = (1.0 + a * r, 1.0 + (r / THIRD_TAPER).powi(2));
+    let (dp, dq) = (a, 2.0 * r / (THIRD_TAPER * THIRD_TAPER));
+    let num = a * r * r * r;
+    (num / (p * q), (3.0 * a * r * r * p * q - num * (dp * q + p * dq)) / (p * q * p * q))
+}
+
+/// d/dr of [`own_series`]`(r, r)`.
+fn own_series_slope(r: f64) -> f64 {
+    SECOND_ORDER * (-2.0 * r + third(r).1)
 }
 
 /// (x, u) turned by the angle a (rad): the phase of an oscillation
@@ -718,7 +734,7 @@ mod tests {
     /// The shift of the first mode's frequency that the level nonlinear
     /// shows in a free vibration from rest (zero crossings over 40 periods)
     /// is the averaged δ₁ of the start: alone at 0.05 h and 0.1 h to 0.01 %
-    /// (measured 0.0037 % and 0.0009 %: the own shift to third order and
+    /// (measured 0.0037 % and 0.00088 %: the own shift to third order and
     /// the modes it drives; 0.0035 % and 0.0019 % without the third order,
     /// 0.013 % and 0.038 % also without the driven modes), and
     /// with the second mode carrying 0.1 h (the cross term B₁₂, first order
@@ -839,7 +855,7 @@ mod tests {
 
     /// The paper's spin-up from q₁(0) = 0.1 h over its first second (1550
     /// periods of mode 1): the outputs of the level averaged stay within
-    /// 1.2e-4 of the level nonlinear's peak (7.7e-5 measured, the waveform's
+    /// 1.2e-4 of the level nonlinear's peak (7.4e-5 measured, the waveform's
     /// own error, as over the first 20 ms), where with mode 1's own shift to
     /// second order only (1.7e-7 of its frequency off) the phase drifts to
     /// 2.9e-4 (measured with [`THIRD_ORDER`] = 0).
