@@ -104,23 +104,24 @@ const SECOND_ORDER: f64 = 7.0 / 12.0;
 
 /// The third order of the same series,
 /// Ω = ω (1 + ε − (7/12) ε² + (3/4) ε³ + …) (81/2048 in μ; checked against
-/// a numerical period: the remainder is O(μ⁴)). On the paper's plate at 0.1 h (ε ≈ 6e-3) it is most of the
-/// 1.7e-7 of mode 1's frequency the second order leaves, and over 5 s of
-/// the paper's scene that phase was most of the error. Like the driven
-/// modes' second order it belongs to an oscillation, not to a held
-/// deflection (on the fast spin-up of docs/bench/model_levels.md, applied
-/// to the whole amplitude it took w_probe from 0.15 to 0.25 off the level
-/// nonlinear): see [`own_series`].
+/// a numerical period: the remainder is O(μ⁴)). On the paper's plate at
+/// 0.1 h (ε ≈ 6e-3) it is most of the 1.7e-7 of mode 1's frequency that the
+/// second order leaves, a phase that over 5 s of the paper's scene is most
+/// of the error without it. Like the driven modes' second order it belongs
+/// to an oscillation, not to a held deflection (on the fast spin-up of
+/// docs/bench/model_levels.md, applied to the whole amplitude it puts
+/// w_probe 0.25 off the level nonlinear instead of 0.15): see
+/// [`own_series`].
 const THIRD_ORDER: f64 = 0.75;
 
 /// Where the third order of [`own_series`] fades: r_o ≈ [`THIRD_TAPER`]
 /// and above (r_o = δ_kk/ω_k of the oscillation). The third order is the
 /// leading remainder of a weakly nonlinear oscillation only (ε ≈ 6e-3 on the
-/// paper's scene, where the taper takes 1.4 % of it); far outside that
-/// range it broke the split flow's conservation of each mode's amplitude
-/// (the hard case averaged_far_out, released at 1 h, r ≈ 0.6: the amplitude
-/// grew by 70 % over 0.2 s under an ω̇ square wave), which the second order
-/// alone keeps.
+/// paper's scene, where the taper takes 1.4 % of it); untapered, far
+/// outside that range it breaks the split flow's conservation of each
+/// mode's amplitude (the hard case averaged_far_out, released at 1 h,
+/// r ≈ 0.6: the amplitude grows by 70 % over 0.2 s under an ω̇ square
+/// wave), which the second order alone keeps.
 const THIRD_TAPER: f64 = 0.05;
 
 /// The second and third orders of mode k's own shift in units of ω_k:
@@ -389,12 +390,18 @@ impl Averaged {
         }
     }
 
+    /// η = Φᵀ M q, η̇ = Φᵀ M q̇ into s.x, s.v.
+    fn modal(&self, q: &[f64], qd: &[f64], s: &mut AvgScratch) {
+        let n = self.len();
+        self.phit_m.gemv(s.x.as_mut_slice(), 1.0, &q[..n], 0.0);
+        self.phit_m.gemv(s.v.as_mut_slice(), 1.0, &qd[..n], 0.0);
+    }
+
     /// η, η̇, the stiffened level's quasi-static response η_s and ω_k at
     /// (q, q̇, Ω, Ω̇) into `s` (no δ).
     fn oscillation(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, s: &mut AvgScratch) {
         let n = self.len();
-        self.phit_m.gemv(s.x.as_mut_slice(), 1.0, &q[..n], 0.0);
-        self.phit_m.gemv(s.v.as_mut_slice(), 1.0, &qd[..n], 0.0);
+        self.modal(q, qd, s);
         let w2 = omega * omega;
         for k in 0..n {
             let wk2 = self.w2[k] + w2 * self.c[k] + omega_dot * self.e[k];
@@ -630,8 +637,7 @@ impl Averaged {
     /// (Φ Δη, Φ Δη̇, Φ Δη̈: m, m/s, m/s²). No allocation.
     pub(crate) fn waveform(&self, q: &[f64], qd: &[f64], s: &mut AvgScratch) {
         let n = self.len();
-        self.phit_m.gemv(s.x.as_mut_slice(), 1.0, &q[..n], 0.0);
-        self.phit_m.gemv(s.v.as_mut_slice(), 1.0, &qd[..n], 0.0);
+        self.modal(q, qd, s);
         s.weta.fill(0.0);
         s.wetad.fill(0.0);
         s.wetadd.fill(0.0);

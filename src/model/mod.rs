@@ -900,7 +900,7 @@ impl Plate {
         }
         if let Some(av) = &self.avg {
             let (mut q2, mut qd2) = (q.to_vec(), qd.to_vec());
-            av.start(&mut q2, &mut qd2, &mut self.scratch().avg);
+            av.start(&mut q2, &mut qd2, &mut AvgScratch::new(av.len()));
             if !q2.iter().chain(&qd2).all(|v| v.is_finite()) {
                 return false;
             }

@@ -271,7 +271,7 @@ impl Plate {
         let nd = self.nd;
         let n3 = self.asm.n3;
         let nall = self.asm.nall();
-        // (as slices: nalgebra's fill walks an iterator, ten times memset's cost)
+        // as slices: nalgebra's fill walks an element iterator, a slice's is a memset
         for v in [&mut s.qa, &mut s.qda, &mut s.qdda] {
             v.as_mut_slice().fill(0.0);
         }
