@@ -70,3 +70,20 @@ fn j_eff_comes_with_the_torque() {
         "tau_state = tau - J_eff omega_dot: {tau} {j} {ts}"
     );
 }
+
+#[test]
+fn a_bad_get_real_computes_nothing() {
+    let p = stepped();
+    let n0 = evaluations(&p);
+    let mut v = [f64::NAN; 2];
+    // a value reference the FMU does not have, beside a valid output
+    let vrs = [vr::TAU_HUB, 999_999];
+    let s = unsafe { api::get_real::<PlateFmu>(p.c, vrs.as_ptr(), 2, v.as_mut_ptr()) };
+    assert_eq!(s, fmi2Error);
+    assert!(p.messages(fmi2Error).iter().any(|m| m.contains("999999")), "the log names the bad value reference");
+    // a null value array
+    let s = unsafe { api::get_real::<PlateFmu>(p.c, vrs.as_ptr(), 1, std::ptr::null_mut()) };
+    assert_eq!(s, fmi2Error);
+    assert_eq!(evaluations(&p) - n0, 0, "a refused call computes no outputs");
+    assert!(v.iter().all(|x| x.is_nan()), "nothing written: {v:?}");
+}
