@@ -98,6 +98,60 @@ pub(crate) fn gemv_slice(y: &mut [f64], a: &DMatrix<f64>, x: &[f64]) {
     gemv_slices(y, a.as_slice(), x);
 }
 
+/// Two products with one matrix, y1 = a x1 and y2 = a x2, in one pass over
+/// it: each entry the same bits as [`gemv_slice`]'s.
+pub(crate) fn gemv2_slice(y1: &mut [f64], y2: &mut [f64], a: &DMatrix<f64>, x1: &[f64], x2: &[f64]) {
+    let (m, k) = a.shape();
+    assert!(x1.len() == k && x2.len() == k && y1.len() == m && y2.len() == m, "gemv2: shapes");
+    gemv2_slices(y1, y2, a.as_slice(), x1, x2);
+}
+
+/// The loops of [`gemv2_slice`]: rows in blocks of 8 and 4 held in
+/// registers for both products, then the last rows.
+#[multiversion::multiversion(targets("x86_64+avx2"))]
+fn gemv2_slices(y1: &mut [f64], y2: &mut [f64], a: &[f64], x1: &[f64], x2: &[f64]) {
+    let m = y1.len();
+    let mut i0 = 0;
+    while i0 + 8 <= m {
+        gemv2_rows::<8>(&mut y1[i0..i0 + 8], &mut y2[i0..i0 + 8], a, m, i0, x1, x2);
+        i0 += 8;
+    }
+    for b in [4, 2, 1] {
+        if i0 + b <= m {
+            let (u, v) = (&mut y1[i0..i0 + b], &mut y2[i0..i0 + b]);
+            match b {
+                4 => gemv2_rows::<4>(u, v, a, m, i0, x1, x2),
+                2 => gemv2_rows::<2>(u, v, a, m, i0, x1, x2),
+                _ => gemv2_rows::<1>(u, v, a, m, i0, x1, x2),
+            }
+            i0 += b;
+        }
+    }
+}
+
+/// Rows i0 .. i0 + B of a x1 and a x2 (a column-major with leading
+/// dimension ld), the sums over the columns in order, as [`gemv_rows`].
+#[inline(always)]
+fn gemv2_rows<const B: usize>(y1: &mut [f64], y2: &mut [f64], a: &[f64], ld: usize, i0: usize, x1: &[f64], x2: &[f64]) {
+    let (mut s1, mut s2) = ([0.0f64; B], [0.0f64; B]);
+    for (j, (&u, &v)) in x1.iter().zip(x2).enumerate() {
+        let col: &[f64; B] = a[j * ld + i0..j * ld + i0 + B].try_into().expect("B rows");
+        if j == 0 {
+            for r in 0..B {
+                s1[r] = col[r] * u;
+                s2[r] = col[r] * v;
+            }
+        } else {
+            for r in 0..B {
+                s1[r] += col[r] * u;
+                s2[r] += col[r] * v;
+            }
+        }
+    }
+    y1.copy_from_slice(&s1);
+    y2.copy_from_slice(&s2);
+}
+
 /// Rows in blocks of 16, 8 and 4 held in registers over all the columns
 /// (independent sums, so the additions do not wait on each other), then
 /// the last rows; every entry summed over the columns in order.
@@ -331,6 +385,7 @@ mod tests {
     /// loops (gemm) and nalgebra's gemv, whichever code path (AVX2 or not)
     /// the machine takes: shapes around the four-column and two-column
     /// blocking, zeros in b (skipped terms), α, β ∉ {0, 1}.
+
     #[test]
     fn products_match_nalgebra_bit_for_bit() {
         let mut rnd = crate::integrators::test_systems::uniform(99, -1.3);
@@ -412,5 +467,23 @@ mod tests {
         let r = m.clone().exp();
         let (e1, e2) = ((&x1 - &r).amax() / r.amax(), (&x2 - &r).amax() / r.amax());
         assert!(e2 < 1e-11 && e2 <= e1, "balanced {e2:e}, unbalanced {e1:e} (vs nalgebra)");
+    }
+
+    /// The paired product against two single ones, bit for bit, over the
+    /// shapes of its row blocks (8, 4, 2, 1 and their sums) and no column.
+    #[test]
+    fn gemv2_is_two_gemvs_bit_for_bit() {
+        let mut rnd = crate::integrators::test_systems::uniform(7, -0.5);
+        for m in [1, 2, 3, 4, 7, 8, 13, 15, 50] {
+            for k in [0, 1, 6, 50] {
+                let a = DMatrix::from_fn(m, k, |_, _| rnd());
+                let (x1, x2): (Vec<f64>, Vec<f64>) = (0..k).map(|_| (rnd(), 1e3 * rnd())).unzip();
+                let (mut y1, mut y2, mut z1, mut z2) = (vec![1.0; m], vec![1.0; m], vec![2.0; m], vec![2.0; m]);
+                gemv2_slice(&mut y1, &mut y2, &a, &x1, &x2);
+                gemv_slice(&mut z1, &a, &x1);
+                gemv_slice(&mut z2, &a, &x2);
+                assert_eq!((bits(&y1), bits(&y2)), (bits(&z1), bits(&z2)), "m = {m}, k = {k}");
+            }
+        }
     }
 }

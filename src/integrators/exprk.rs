@@ -21,7 +21,7 @@
 //! φ_k = 1/k! + z φ_{k+1} for θ < 1, else from φ_0 = e^{iθ} and
 //! φ_{k+1} = (φ_k − 1/k!)/z. A step length's
 //! coefficients cost O(n); step lengths are quantized (16 per octave,
-//! lengthened only by 25 % or more) and the coefficients of the last two
+//! lengthened only by 25 % or more) and the coefficients of the last 16
 //! kept, so a run of steps shares them.
 //!
 //! **Method.** The five-stage exponential Runge–Kutta method of stiff
@@ -88,9 +88,12 @@
 //! `z(θh) = e^{θZ} z + θh Σ_k a_k k! θ^k φ_{k+1}(θZ)`.
 //!
 //! **Cost.** A step: five evaluations of F (stages 2–5, G6; six on a
-//! call's first step), three products with Φ or Φᵀ per evaluation and up
-//! to six for the estimate. Φ is block diagonal ([`Modal`]), so a product
-//! costs Σ n_b², not n² (the paper plate at the level full: 9 + 4 · 50²).
+//! call's first step), per evaluation one pass over Φ for q and q̇
+//! together and one product with Φᵀ, and one pass over Φ per part of the
+//! estimate. Φ is block diagonal ([`Modal`]), so a product costs Σ n_b²,
+//! not n² (the paper plate at the level full: 9 + 4 · 50²). The
+//! coefficients of a step length (two φ-sets per mode) are computed when
+//! no slot of [`CoefCache`] holds them.
 //! The first call after construction or `reset` computes the modes (a Cholesky factor and a
 //! symmetric eigen-decomposition, O(n³)); nothing is allocated after it.
 //!
@@ -282,19 +285,23 @@ impl Modal {
         finite.then_some((Modal { omega, blocks }, len, omega_resolved))
     }
 
-    /// q = Φ η (`tmp` of the largest block's length).
-    fn to_physical(&self, q: &mut [f64], eta: &[f64], tmp: &mut [f64]) {
+    /// q = Φ η and qd = Φ η̇ in one pass over each block (`tmp` of twice the
+    /// largest block's length).
+    fn to_physical2(&self, q: &mut [f64], qd: &mut [f64], eta: &[f64], etad: &[f64], tmp: &mut [f64]) {
+        let half = tmp.len() / 2;
+        let (t1, t2) = tmp.split_at_mut(half);
         for b in &self.blocks {
             let nb = b.idx.len();
-            let t = &mut tmp[..nb];
-            dense::gemv_slice(t, &b.phi, &eta[b.off..b.off + nb]);
-            for (&i, &v) in b.idx.iter().zip(t.iter()) {
-                q[i] = v;
+            let (u, v) = (&mut t1[..nb], &mut t2[..nb]);
+            dense::gemv2_slice(u, v, &b.phi, &eta[b.off..b.off + nb], &etad[b.off..b.off + nb]);
+            for ((&i, &a), &c) in b.idx.iter().zip(u.iter()).zip(v.iter()) {
+                q[i] = a;
+                qd[i] = c;
             }
         }
     }
 
-    /// η = Φᵀ f (`tmp` as above).
+    /// η = Φᵀ f (`tmp` of the largest block's length at least).
     fn to_modal(&self, eta: &mut [f64], f: &[f64], tmp: &mut [f64]) {
         for b in &self.blocks {
             let nb = b.idx.len();
@@ -304,6 +311,67 @@ impl Modal {
             }
             dense::gemv_slice(&mut eta[b.off..b.off + nb], &b.phit, t);
         }
+    }
+}
+
+/// Step lengths whose coefficients are kept. The controller's lengths
+/// cycle: it shortens at once and lengthens only by 25 % or more, so a run
+/// of steps walks down the quanta one at a time and jumps back up; on the
+/// paper plate at the level full at rtol 1e-8 the cycle spans about a dozen
+/// quanta, and a call's landing step has a length of its own.
+const COEF_SLOTS: usize = 16;
+
+/// The coefficients of the last [`COEF_SLOTS`] step lengths, one slot of n
+/// modes each (allocated at construction), the least recently used one
+/// recomputed on a miss.
+struct CoefCache {
+    n: usize,
+    /// Each slot's step length (0: empty) and when it was last selected.
+    h: [f64; COEF_SLOTS],
+    used: [u64; COEF_SLOTS],
+    clock: u64,
+    /// Slots filled since construction.
+    fills: u64,
+    cur: usize,
+    data: Vec<[[f64; 2]; NF]>,
+}
+
+impl CoefCache {
+    fn new(n: usize) -> Self {
+        CoefCache {
+            n,
+            h: [0.0; COEF_SLOTS],
+            used: [0; COEF_SLOTS],
+            clock: 0,
+            fills: 0,
+            cur: 0,
+            data: vec![[[0.0; 2]; NF]; n * COEF_SLOTS],
+        }
+    }
+
+    fn clear(&mut self) {
+        self.h = [0.0; COEF_SLOTS];
+    }
+
+    /// Makes the slot of length h current: None if it is held, else the
+    /// slot to fill (marked as h's; [`CoefCache::clear`] if filling fails).
+    fn select(&mut self, h: f64) -> Option<&mut [[[f64; 2]; NF]]> {
+        self.clock += 1;
+        if let Some(k) = self.h.iter().position(|&x| x == h && h > 0.0) {
+            self.cur = k;
+            self.used[k] = self.clock;
+            return None;
+        }
+        let k = (0..COEF_SLOTS).min_by_key(|&k| if self.h[k] == 0.0 { 0 } else { self.used[k] }).unwrap_or(0);
+        self.h[k] = h;
+        self.used[k] = self.clock;
+        self.cur = k;
+        self.fills += 1;
+        Some(&mut self.data[k * self.n..(k + 1) * self.n])
+    }
+
+    fn current(&self) -> &[[[f64; 2]; NF]] {
+        &self.data[self.cur * self.n..(self.cur + 1) * self.n]
     }
 }
 
@@ -328,11 +396,8 @@ pub struct ExpRk {
     tmp: Vec<f64>,
     /// The longest step: ωh ≤ [`THETA_RESOLVED`] for every resolved mode.
     h_cap: f64,
-    /// Step length of `coef` (0: none), and the previous length's.
-    coef_h: f64,
-    coef: Vec<[[f64; 2]; NF]>,
-    coef_alt_h: f64,
-    coef_alt: Vec<[[f64; 2]; NF]>,
+    /// The coefficients of the step lengths last used.
+    coef: CoefCache,
     /// Modal state (η, η̇) at t, the stage input, the new solution.
     x: Vec<f64>,
     v: Vec<f64>,
@@ -391,10 +456,7 @@ impl ExpRk {
             tmp: Vec::new(),
             h_cap: f64::INFINITY,
             omega2: Vec::new(),
-            coef_h: 0.0,
-            coef: vec![[[0.0; 2]; NF]; n],
-            coef_alt_h: 0.0,
-            coef_alt: vec![[[0.0; 2]; NF]; n],
+            coef: CoefCache::new(n),
             x: z(),
             v: z(),
             ux: z(),
@@ -447,32 +509,25 @@ impl ExpRk {
         self.h_cap = if w_res > 0.0 { quantized(THETA_RESOLVED / w_res) } else { f64::INFINITY };
         self.omega2 = modal.omega.iter().map(|w| w * w).collect();
         self.modal = modal;
-        self.tmp = vec![0.0; len];
+        self.tmp = vec![0.0; 2 * len];
         self.loaded = true;
-        self.coef_h = 0.0;
-        self.coef_alt_h = 0.0;
+        self.coef.clear();
         Ok(())
     }
 
-    /// The coefficients of step length h in `coef`: kept from the last two
-    /// lengths (the steps of a call and its landing step), else computed.
+    /// The coefficients of step length h current in `coef`: kept, else
+    /// computed into the least recently used slot.
     fn set_coefficients(&mut self, h: f64) -> Result<(), IntegrationError> {
-        if h == self.coef_h {
+        let Some(slot) = self.coef.select(h) else {
             return Ok(());
-        }
-        std::mem::swap(&mut self.coef, &mut self.coef_alt);
-        std::mem::swap(&mut self.coef_h, &mut self.coef_alt_h);
-        if h == self.coef_h {
-            return Ok(());
-        }
-        for (w, c) in self.modal.omega.iter().zip(self.coef.iter_mut()) {
+        };
+        for (w, c) in self.modal.omega.iter().zip(slot.iter_mut()) {
             coefficients(w * h, c);
         }
-        if !self.coef.iter().flatten().flatten().all(|v| v.is_finite()) {
-            self.coef_h = 0.0;
+        if !slot.iter().flatten().flatten().all(|v| v.is_finite()) {
+            self.coef.clear();
             return Err(IntegrationError::NonFiniteStep { t: self.state.t, h });
         }
-        self.coef_h = h;
         Ok(())
     }
 
@@ -493,8 +548,7 @@ impl ExpRk {
     ) -> Result<(), IntegrationError> {
         let n = x.len();
         let (q, qd) = y.split_at_mut(n);
-        modal.to_physical(q, x, tmp);
-        modal.to_physical(qd, v, tmp);
+        modal.to_physical2(q, qd, x, v, tmp);
         sys.second_order_force(t, y, f);
         stats.rhs_evaluations += 1;
         if !f.iter().all(|v| v.is_finite()) {
@@ -512,7 +566,7 @@ impl ExpRk {
         let t = self.state.t;
         let tm = t + 0.5 * h;
         let h2 = h * h;
-        let (c, w2) = (&self.coef, &self.omega2);
+        let (c, w2) = (self.coef.current(), &self.omega2);
         // f(Z) z = α z + β h (v, −ω² x)
         let apply = |j: usize, x: &[f64], v: &[f64], ox: &mut [f64], ov: &mut [f64]| {
             for i in 0..n {
@@ -652,8 +706,7 @@ impl ExpRk {
                 self.uv[i] = h * a * s;
             }
             let (eq, eqd) = self.err.split_at_mut(n);
-            self.modal.to_physical(eq, &self.ux, &mut self.tmp);
-            self.modal.to_physical(eqd, &self.uv, &mut self.tmp);
+            self.modal.to_physical2(eq, eqd, &self.ux, &self.uv, &mut self.tmp);
             norm += wrms_norm(&self.state.tol, &self.err, &self.state.y, &self.ynew);
         }
         Ok(norm)
@@ -740,8 +793,7 @@ impl ExpRk {
             wv[i] = vi;
         }
         let (q, qd) = out.split_at_mut(self.n);
-        self.modal.to_physical(q, wx, tmp);
-        self.modal.to_physical(qd, wv, tmp);
+        self.modal.to_physical2(q, qd, wx, wv, tmp);
     }
 
     /// The step loop; on error the caller rolls back.
@@ -1079,6 +1131,53 @@ mod tests {
         }
         let e = ex.advance(&mut BadMass(DMatrix::from_element(1, 1, -1.0)), 1.0, 1000).unwrap_err();
         assert!(matches!(&e, IntegrationError::BadArgument(m) if m.contains("positive definite")), "{e:?}");
+    }
+
+    /// The cache against coefficients computed afresh: a cycle of 12
+    /// lengths (the controller's, `COEF_SLOTS` above it) is computed once
+    /// and then served from its slots, a cycle of 20 evicts the least
+    /// recently used slot every time, and every served slot holds its own
+    /// length's coefficients.
+    #[test]
+    fn the_coefficient_cache_serves_each_length_its_own() {
+        let omega = [3.0, 1.7e4, 3.6e5];
+        let mut cache = CoefCache::new(omega.len());
+        let mut fresh = [[[0.0; 2]; NF]; 3];
+        let mut check = |cache: &mut CoefCache, h: f64| {
+            if let Some(slot) = cache.select(h) {
+                for (w, c) in omega.iter().zip(slot.iter_mut()) {
+                    coefficients(w * h, c);
+                }
+            }
+            for (w, c) in omega.iter().zip(fresh.iter_mut()) {
+                coefficients(w * h, c);
+            }
+            assert_eq!(cache.current(), &fresh[..], "h = {h:e}");
+        };
+        // successive quanta from 2^-19 s ≈ 1.9 µs on
+        let lengths = |count: usize| {
+            (0..count as u64).map(|i| f64::from_bits((2f64.powi(-19)).to_bits() + (i << 48))).collect::<Vec<_>>()
+        };
+        let cycle = lengths(12);
+        for _ in 0..5 {
+            for &h in cycle.iter().rev() {
+                check(&mut cache, h);
+            }
+        }
+        assert_eq!(cache.fills, 12);
+        let long = lengths(20);
+        let before = cache.fills;
+        for _ in 0..3 {
+            for &h in &long {
+                check(&mut cache, h);
+            }
+        }
+        // the first pass finds the 12 it holds; from then on each length
+        // has been evicted before it comes back
+        assert_eq!(cache.fills - before, 8 + 2 * 20);
+        cache.clear();
+        check(&mut cache, long[0]);
+        assert_eq!(cache.fills - before, 8 + 2 * 20 + 1);
     }
 
     #[test]
