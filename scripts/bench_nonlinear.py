@@ -32,7 +32,7 @@ targets in brackets):
     Pareto front and its ratio to the baseline [>= 100] and to the SciPy
     peer of (c) [ahead]; one 1 ms fmi2DoStep at the level full from C
     (--full-steps steps) for DOP853 (auto) and exprk [<= 10 ms]; and
-    exprk's limitation: one transverse mode with the same in-plane
+    the ringing membrane: one transverse mode with the same in-plane
     basis, first --exprk-one-t-end s, from the given (ringing) start and
     from the membrane's balance;
 (d) level nonlinear against the transverse mode count n = k² (k = 1 …
@@ -253,7 +253,7 @@ def part_e(args, bins: dict, work: Path, log) -> dict:
         if not ref_one.get("ok"):
             log(f"  (e) 1x1, membrane {membrane}: reference failed: {ref_one.get('error', '')}")
             continue
-        for method, rtol in [("dop853", None), ("exprk", 1e-4), ("exprk", None)]:
+        for method, rtol in [("dop853", None), ("exprk", 1e-3), ("exprk", 1e-4), ("exprk", None)]:
             cfg = with_rtol(one, rtol)
             cfg["solver"]["method"] = method
             row = accuracy_run(args, bins["this"], cfg, scene_one, ref_one, work / f"e_one_{membrane}_{method}_{rtol}",
@@ -621,11 +621,12 @@ def write_md(doc: dict, path: Path) -> None:
                 rt = f"{r['rtol']:g}" if r["rtol"] is not None else "default (1e-8)"
                 L.append(f"| {r['method']} | {rt} | {err(r['error'])} | {bc.fmt(r['cost_per_s'], '.3g')} | {r['steps']} | {r['rhs']} |")
         if e.get("runs_one"):
-            L += ["", f"exprk's limitation (`src/integrators/exprk.rs`): one transverse mode (1×1) with the 10×10 in-plane basis per field "
-                      f"of the scene above, the paper's spin-up from q[1] = 0.1 h, first {e['scene_one']['t_end']} s. No resolved mode bounds exprk's step "
-                      "there, so it steps over the lowest in-plane modes at ωh of order one. From the given start the membrane rings, the "
-                      "remainder oscillates with it, and the error estimate does not see the error of that oscillation: the error is far "
-                      "above the tolerance. From the membrane's balance it is not. Errors against DOP853 at rtol 1e-12 from the same start:", "",
+            L += ["", f"The ringing membrane (`src/integrators/exprk.rs`, **Ringing**): one transverse mode (1×1) with the 10×10 in-plane basis "
+                      f"per field of the scene above, the paper's spin-up from q[1] = 0.1 h, first {e['scene_one']['t_end']} s. No transverse mode "
+                      "bounds exprk's step there. From the given start the membrane rings and the transverse remainder oscillates with it; "
+                      "exprk resolves the slowest in-plane mode (ωh ≤ 1 at 2.6e4 rad/s), whose ringing its estimate would otherwise alias "
+                      "(`tests/verification.rs`, exprk_resolves_the_ringing_membrane, checks the first 20 ms against the estimate "
+                      "without it), and steps over the faster ones. Errors against DOP853 at rtol 1e-12 from the same start:", "",
                   "| initial.membrane | method | rtol | error | cost (s/s) | steps | rhs |", "|---|---|---|---|---|---|---|"]
             for r in e["runs_one"]:
                 rt = f"{r['rtol']:g}" if r["rtol"] is not None else "default (1e-8)"

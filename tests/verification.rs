@@ -389,6 +389,43 @@ fn exprk_steps_over_the_in_plane_modes() {
     assert!(4 * s_ex < s_dp, "exprk {s_ex} steps, DOP853 {s_dp}");
 }
 
+/// One transverse mode with the 10×10 in-plane basis per field, released
+/// with the membrane out of its balance (the default `initial.membrane`),
+/// the first 20 ms of the spin-up: the membrane rings, and exprk resolves
+/// its slowest in-plane mode (2.6e4 rad/s, ωh ≤ 1) where no transverse mode
+/// holds the step down. At rtol 1e-4 it follows DOP853 at rtol 1e-12 to
+/// 4.3e-7 of the deflection (1.5e-3 with the ringing stepped over), in a
+/// quarter or less of DOP853's steps at its default rtol.
+#[test]
+fn exprk_resolves_the_ringing_membrane() {
+    let (ws, tr) = (2.0 * std::f64::consts::PI, 25.0);
+    let (k, c) = (ws / tr, 2.0 * std::f64::consts::PI / tr);
+    let hub = move |t: f64| (k * (t - (c * t).sin() / c), k * (1.0 - (c * t).cos()));
+    let run = |method: &str, rtol: f64| {
+        let json = format!(
+            r#"{{"level":"full","modes":{{"transverse":[1,1],"inplane":[10,10]}},"solver":{{"method":"{method}","rtol":{rtol}}}}}"#
+        );
+        let plate = Plate::new(&cfg(&json));
+        let nd = plate.nd;
+        assert_eq!(nd, 201);
+        let mut q0 = vec![0.0; nd];
+        q0[0] = 0.1 * 0.02;
+        let mut sim = Simulation::new(plate);
+        sim.reset(0.0, &q0, &vec![0.0; nd]);
+        let mut w = Vec::new();
+        sim.advance_observed(&hub, 0.02, u64::MAX / 4, 0.001, 0.001, &mut |_, q, _| w.push(q[0])).unwrap();
+        (w, sim.stats().steps_accepted)
+    };
+    let (w_ref, _) = run("dop853", 1e-12);
+    let (_, s_dp) = run("dop853", 1e-8);
+    let (w_ex, s_ex) = run("exprk", 1e-4);
+    let scale = w_ref.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let dev = w_ex.iter().zip(&w_ref).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / scale;
+    assert_eq!(w_ex.len(), 20);
+    assert!(dev < 1e-5, "exprk deviates {dev:e}");
+    assert!(4 * s_ex < s_dp, "exprk {s_ex} steps, DOP853 {s_dp}");
+}
+
 /// `initial.membrane = "equilibrium"` at the level full: the in-plane rows
 /// of the equations of motion balance at the start (the in-plane
 /// acceleration vanishes, against the given start's, where the membrane is

@@ -69,19 +69,22 @@
 //! the steps the estimate allows; at the other levels every mode is
 //! resolved, and `cexp`, not exprk, is the method that steps over them.
 //!
-//! **Limitation.** Where the membrane rings (released out of its balance)
-//! and no resolved mode holds the step down (few transverse modes), the
-//! step grows until the lowest in-plane modes have θ of order one and
-//! more, and the remainder oscillates with the ringing inside a step.
-//! Every sample of it lies at σ = 0, ½ or 1 of some step, and the
-//! estimate misses the error of that oscillation. On the paper plate with
-//! one transverse mode and 10 × 10 in-plane functions per field
-//! (`docs/bench/nonlinear.md` (e)) the error is 2.6e-3 at rtol 1e-4 in 638
-//! steps over 0.05 s, and 9e-8 at the default rtol (DOP853: 5e-13). From
-//! `initial.membrane = "equilibrium"`, which removes the ringing, it is
-//! 3.6e-9 in 2662 steps and 1.9e-11 (`tests/verification.rs`). With the
-//! paper's 3 × 3 transverse modes their bound θ ≤ 1 keeps the step below
-//! that range and the error follows the tolerance (2.2e-7 at rtol 1e-4).
+//! **Ringing.** Where the stepped-over modes may ring
+//! ([`OdeSystem::stepped_over_may_ring`]: the plate's membrane released or
+//! kicked out of its balance), the remainder of the resolved modes
+//! oscillates with the ringing; stepped over at θ of order one and more,
+//! every sample of it lies at σ = 0, ½ or 1 of some step, and the estimate
+//! misses the error of that oscillation. The slowest stepped-over mode,
+//! which carries most of the ringing, is then resolved too (θ ≤ 1); the
+//! faster ones stay stepped over. On the paper plate this matters only
+//! where few transverse modes hold the step: with one transverse mode and
+//! 10 × 10 in-plane functions per field, the paper's spin-up from
+//! q[1] = 0.1 h (`docs/bench/nonlinear.md` (e)), the error at rtol 1e-4
+//! over 0.05 s is 1.6e-6 in 1311 steps (2.6e-3 in 638 with the slowest
+//! mode stepped over). With the paper's 3 × 3 transverse modes the
+//! slowest in-plane mode's bound (1/26000 s) is shorter than theirs
+//! (1/13900 s), and the estimate keeps the steps shorter than both from
+//! rtol 1e-3 down (20 µs on average over the first 20 ms).
 //!
 //! **Dense output.** The exact flow of the oscillators under the cubic
 //! in time through G1, hG′, G5 (σ = ½) and G6 (σ = 1):
@@ -243,14 +246,20 @@ struct Block {
 impl Modal {
     /// None if M is not positive definite, K not positive semi-definite,
     /// or a value is not finite.
-    /// With the largest block's length (the products' scratch) and the
+    /// With the largest block's length (the products' scratch), the
     /// highest frequency of the blocks that hold a coordinate not
-    /// `stepped_over` (rad/s; 0 if none).
-    fn new(m: &DMatrix<f64>, k: &DMatrix<f64>, stepped_over: &dyn Fn(usize) -> bool) -> Option<(Modal, usize, f64)> {
+    /// `stepped_over` (rad/s; 0 if none) and the lowest positive one of the
+    /// other blocks (rad/s; infinite if none).
+    fn new(
+        m: &DMatrix<f64>,
+        k: &DMatrix<f64>,
+        stepped_over: &dyn Fn(usize) -> bool,
+    ) -> Option<(Modal, usize, f64, f64)> {
         let ms = (m + m.transpose()) * 0.5;
         let ks = (k + k.transpose()) * 0.5;
         let (mut omega, mut blocks) = (Vec::new(), Vec::new());
         let mut omega_resolved: f64 = 0.0;
+        let mut omega_stepped = f64::INFINITY;
         for idx in components(&[&ms, &ks]) {
             let mb = ms.select_rows(&idx).select_columns(&idx);
             let kb = ks.select_rows(&idx).select_columns(&idx);
@@ -274,6 +283,8 @@ impl Modal {
             }
             if idx.iter().any(|&i| !stepped_over(i)) {
                 omega_resolved = omega[off..].iter().fold(omega_resolved, |a, &w| a.max(w));
+            } else {
+                omega_stepped = omega[off..].iter().filter(|&&w| w > 0.0).fold(omega_stepped, |a, &w| a.min(w));
             }
             let v = eig.eigenvectors.select_columns(&order);
             let phi = l.transpose().solve_upper_triangular(&v)?;
@@ -282,7 +293,7 @@ impl Modal {
         }
         let finite = omega.iter().all(|w| w.is_finite()) && blocks.iter().all(|b| b.phi.iter().all(|v| v.is_finite()));
         let len = blocks.iter().map(|b| b.idx.len()).max().unwrap_or(0);
-        finite.then_some((Modal { omega, blocks }, len, omega_resolved))
+        finite.then_some((Modal { omega, blocks }, len, omega_resolved, omega_stepped))
     }
 
     /// q = Φ η and qd = Φ η̇ in one pass over each block (`tmp` of twice the
@@ -394,7 +405,8 @@ pub struct ExpRk {
     omega2: Vec<f64>,
     /// Scratch of the products with Φ.
     tmp: Vec<f64>,
-    /// The longest step: ωh ≤ [`THETA_RESOLVED`] for every resolved mode.
+    /// The longest step: ωh ≤ [`THETA_RESOLVED`] for every resolved mode
+    /// (and the slowest stepped-over one where they may ring).
     h_cap: f64,
     /// The coefficients of the step lengths last used.
     coef: CoefCache,
@@ -503,9 +515,12 @@ impl ExpRk {
             return bad("M and K must be n × n with dim = 2n");
         }
         let stepped: Vec<bool> = (0..n).map(|i| sys.stepped_over(i)).collect();
-        let Some((modal, len, w_res)) = Modal::new(m, k, &|i| stepped[i]) else {
+        let Some((modal, len, w_res, w_stepped)) = Modal::new(m, k, &|i| stepped[i]) else {
             return bad("M must be symmetric positive definite and K positive semi-definite, with finite values");
         };
+        // the slowest stepped-over mode joins the resolved ones where the
+        // stepped-over modes may ring
+        let w_res = if sys.stepped_over_may_ring() && w_stepped.is_finite() { w_res.max(w_stepped) } else { w_res };
         self.h_cap = if w_res > 0.0 { quantized(THETA_RESOLVED / w_res) } else { f64::INFINITY };
         self.omega2 = modal.omega.iter().map(|w| w * w).collect();
         self.modal = modal;
@@ -950,8 +965,10 @@ mod tests {
     struct StiffPair {
         m: DMatrix<f64>,
         k: DMatrix<f64>,
-        /// The stiff coordinate's mode may be stepped over.
+        /// The stiff coordinate's mode may be stepped over, and may ring
+        /// ([`OdeSystem::stepped_over_may_ring`]).
         step_over: bool,
+        rings: bool,
         /// f_2 = c2 q1² (N): with c2 = −K_22/4 the stiff coordinate's
         /// quasi-static value is −¼ q1².
         c2: f64,
@@ -963,6 +980,7 @@ mod tests {
                 m: DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 2.0]),
                 k: DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 2e6]),
                 step_over: true,
+                rings: false,
                 c2: -5e5,
             }
         }
@@ -998,6 +1016,9 @@ mod tests {
         }
         fn stepped_over(&self, i: usize) -> bool {
             self.step_over && i == 1
+        }
+        fn stepped_over_may_ring(&self) -> bool {
+            self.rings
         }
     }
 
@@ -1047,6 +1068,32 @@ mod tests {
         assert!(resolved >= 100_000, "{resolved} steps");
         assert!(over * 10 < resolved, "stepped over: {over} steps, resolved: {resolved}");
         assert!(rel_err(&y_o, &y_r) < 1e-6, "{y_o:?} vs {y_r:?}");
+    }
+
+    /// The stiff coordinate released out of its balance (q2 = 0 instead of
+    /// −¼ q1²) rings at 1000 rad/s and feeds the slow one (f_1 ∋ −0.1 q2).
+    /// Stepped over at ωh ≫ 1 the ringing is aliased in the remainder and
+    /// the estimate is blind to it; a system that says its stepped-over
+    /// modes may ring has the slowest of them resolved (ωh ≤ 1), and the
+    /// error follows the tolerance again: at rtol 1e-6 over 10 s, 1.4e-4 in
+    /// 3182 steps blind, 8.1e-9 in 10242 resolved.
+    #[test]
+    fn a_ringing_stepped_over_mode_is_resolved() {
+        let y0 = [1.0, 0.0, 0.0, 0.0];
+        let t_end = 10.0;
+        let run = |it: &mut dyn Integrator, rings: bool| {
+            it.reset(0.0, &y0);
+            it.advance(&mut StiffPair { rings, ..StiffPair::new() }, t_end, 10_000_000).unwrap();
+            (it.y().to_vec(), it.stats().steps_accepted)
+        };
+        let (reference, _) = run(&mut Dop853::new(4, Tolerances { rtol: 1e-13, atol: 1e-16 }), false);
+        let tol = Tolerances { rtol: 1e-6, atol: 1e-9 };
+        let (blind, _) = run(&mut ExpRk::new(4, tol), false);
+        let (seen, seen_steps) = run(&mut ExpRk::new(4, tol), true);
+        let (e_blind, e_seen) = (rel_err(&blind, &reference), rel_err(&seen, &reference));
+        assert!(seen_steps as f64 >= 0.99 * t_end * 1000.0, "{seen_steps} steps: the ringing mode is not resolved");
+        assert!(e_seen < 1e-5, "resolved: {e_seen:e}");
+        assert!(e_blind > 10.0 * e_seen, "stepped over: {e_blind:e}, resolved: {e_seen:e}");
     }
 
     #[test]

@@ -95,6 +95,15 @@ pub trait OdeSystem {
     fn stepped_over(&self, _i: usize) -> bool {
         false
     }
+    /// For [`OdeSystem::second_order`] systems: whether the stepped-over
+    /// modes may ring (start, or be kicked, out of the balance with their
+    /// slow forcing). The remainder of the resolved modes then oscillates
+    /// with the ringing, and [`ExpRk`] resolves the slowest stepped-over
+    /// mode too (ωh ≤ 1), whose ringing the estimate otherwise aliases.
+    /// Default: they do not ring.
+    fn stepped_over_may_ring(&self) -> bool {
+        false
+    }
 
     /// Jacobian `∂f/∂y` at `(t, y)` into `jac` (dim × dim, column-major),
     /// for implicit integrators ([`Radau5`]). `f0 = f(t, y)` is already

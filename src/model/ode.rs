@@ -67,6 +67,12 @@ impl OdeSystem for PlateSystem<'_> {
     fn stepped_over(&self, i: usize) -> bool {
         self.plate.level == crate::config::Level::Full && i >= self.plate.asm.n3
     }
+    /// The membrane rings wherever the in-plane state leaves its balance
+    /// with the transverse motion: a start out of it (`initial.membrane =
+    /// "given"`, the default), a jump of ω̇ at a communication point.
+    fn stepped_over_may_ring(&self) -> bool {
+        true
+    }
     fn second_order_force(&mut self, t: f64, y: &[f64], f: &mut [f64]) {
         let nd = self.plate.nd;
         let (omega, omega_dot) = (self.hub)(t);
