@@ -355,6 +355,23 @@ fn exprk_keeps_the_jacobi_integral_at_the_full_level() {
     assert!(d < 1e-6, "exprk at the full level: Jacobi drift {d:e}");
 }
 
+/// A configuration at the level full (`nd` coordinates) through the paper's
+/// spin-up from q[1] = 0.1 h to `t_end`: q[1] every 1 ms and the steps taken.
+fn full_spinup(json: &str, nd: usize, t_end: f64) -> (Vec<f64>, u64) {
+    let (ws, tr) = (2.0 * std::f64::consts::PI, 25.0);
+    let (k, c) = (ws / tr, 2.0 * std::f64::consts::PI / tr);
+    let hub = move |t: f64| (k * (t - (c * t).sin() / c), k * (1.0 - (c * t).cos()));
+    let plate = Plate::new(&cfg(json));
+    assert_eq!(plate.nd, nd);
+    let mut q0 = vec![0.0; nd];
+    q0[0] = 0.1 * 0.02;
+    let mut sim = Simulation::new(plate);
+    sim.reset(0.0, &q0, &vec![0.0; nd]);
+    let mut w = Vec::new();
+    sim.advance_observed(&hub, t_end, u64::MAX / 4, 0.001, 0.001, &mut |_, q, _| w.push(q[0])).unwrap();
+    (w, sim.stats().steps_accepted)
+}
+
 /// The paper plate at the level full (3×3 transverse, 10×10 in-plane per
 /// field, 209 dofs), q[1](0) = 0.1 h, the first 5 ms of the spin-up: exprk
 /// at rtol 1e-4 follows DOP853 at rtol 1e-12 to 1e-5 of the deflection,
@@ -363,20 +380,8 @@ fn exprk_keeps_the_jacobi_integral_at_the_full_level() {
 /// exprk propagates them exactly).
 #[test]
 fn exprk_steps_over_the_in_plane_modes() {
-    let (ws, tr) = (2.0 * std::f64::consts::PI, 25.0);
-    let (k, c) = (ws / tr, 2.0 * std::f64::consts::PI / tr);
-    let hub = move |t: f64| (k * (t - (c * t).sin() / c), k * (1.0 - (c * t).cos()));
     let run = |method: &str, rtol: f64| {
-        let plate = Plate::new(&cfg(&format!(r#"{{"level":"full","solver":{{"method":"{method}","rtol":{rtol}}}}}"#)));
-        let nd = plate.nd;
-        assert_eq!(nd, 209);
-        let mut q0 = vec![0.0; nd];
-        q0[0] = 0.1 * 0.02;
-        let mut sim = Simulation::new(plate);
-        sim.reset(0.0, &q0, &vec![0.0; nd]);
-        let mut w = Vec::new();
-        sim.advance_observed(&hub, 0.005, u64::MAX / 4, 0.001, 0.001, &mut |_, q, _| w.push(q[0])).unwrap();
-        (w, sim.stats().steps_accepted)
+        full_spinup(&format!(r#"{{"level":"full","solver":{{"method":"{method}","rtol":{rtol}}}}}"#), 209, 0.005)
     };
     let (w_ref, _) = run("dop853", 1e-12);
     let (w_dp, s_dp) = run("dop853", 1e-8);
@@ -398,23 +403,11 @@ fn exprk_steps_over_the_in_plane_modes() {
 /// quarter or less of DOP853's steps at its default rtol.
 #[test]
 fn exprk_resolves_the_ringing_membrane() {
-    let (ws, tr) = (2.0 * std::f64::consts::PI, 25.0);
-    let (k, c) = (ws / tr, 2.0 * std::f64::consts::PI / tr);
-    let hub = move |t: f64| (k * (t - (c * t).sin() / c), k * (1.0 - (c * t).cos()));
     let run = |method: &str, rtol: f64| {
         let json = format!(
             r#"{{"level":"full","modes":{{"transverse":[1,1],"inplane":[10,10]}},"solver":{{"method":"{method}","rtol":{rtol}}}}}"#
         );
-        let plate = Plate::new(&cfg(&json));
-        let nd = plate.nd;
-        assert_eq!(nd, 201);
-        let mut q0 = vec![0.0; nd];
-        q0[0] = 0.1 * 0.02;
-        let mut sim = Simulation::new(plate);
-        sim.reset(0.0, &q0, &vec![0.0; nd]);
-        let mut w = Vec::new();
-        sim.advance_observed(&hub, 0.02, u64::MAX / 4, 0.001, 0.001, &mut |_, q, _| w.push(q[0])).unwrap();
-        (w, sim.stats().steps_accepted)
+        full_spinup(&json, 201, 0.02)
     };
     let (w_ref, _) = run("dop853", 1e-12);
     let (_, s_dp) = run("dop853", 1e-8);
