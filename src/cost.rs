@@ -60,6 +60,14 @@ pub const DOP853_STABILITY: f64 = 4.0;
 /// The same for DOPRI5 (measured 1.1–1.2).
 pub const DOPRI5_STABILITY: f64 = 1.2;
 
+/// Operations per step and mode of the exponential Runge–Kutta method
+/// besides its right-hand sides and products with Φ (`integrators::exprk`):
+/// the two exponentials and eleven φ-terms of the stages (≈ 60), the
+/// remainder's cubic and quartic through the previous steps (≈ 60, ten
+/// divisions among them), the three parts of the estimate and their
+/// weighted norms (≈ 80).
+pub const EXPRK_STEP_OPS: f64 = 200.0;
+
 /// Operations in the two classes of the module documentation.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Work {
@@ -674,6 +682,13 @@ pub fn run_work(cfg: &Config, stats: &crate::integrators::Stats, model_evaluatio
         w += Work::dense((stats.steps_accepted + stats.steps_rejected) as f64 * 20.0 * n_aug.powi(3));
     }
     w += Work::dense(stats.lu_decompositions as f64 * 10.0 / 3.0 * dim.powi(3));
+    // exprk: its products with the modal basis (two flops a multiply-add)
+    // and, per step and mode, the stage combinations, the remainder's
+    // history and the estimate's weights (EXPRK_STEP_OPS)
+    w += Work::dense(2.0 * stats.modal_products as f64);
+    if stats.modal_products > 0 {
+        w += Work::other((stats.steps_accepted + stats.steps_rejected) as f64 * EXPRK_STEP_OPS * s.nd as f64);
+    }
     w += Work::other(split_intervals as f64 * 22.0 * (s.nd * s.nd) as f64);
     w
 }

@@ -229,16 +229,16 @@ const PINNED_TRAJECTORY: [u64; 12] = [
 
 /// The saved states and restore messages (order of [`hashes`]).
 const PINNED_SAVED: [u64; 12] = [
-    0x4155dffc2576f928,
-    0xef61f801cbd59446,
-    0x2d511aea965ff54e,
-    0xa7ded77ba2aea015,
-    0x6464099484fdccba,
-    0x66cbc81beab9e3c1,
-    0x7515d0d124859428,
-    0xe20cab60b5b11413,
-    0xb10b153c76e0d373,
-    0x13fc37259aecf739,
-    0xe432ba8c993e9eda,
-    0x463a1ff885456673,
+    0x54cfa7201a40a0a8,
+    0xfdaf705d77e12c26,
+    0x4f231cfa08d1bfae,
+    0xd65b9f1c6ea94235,
+    0x1e1423ed0e61c79a,
+    0x1af1b5a4103a5061,
+    0xd419014bb9d56f48,
+    0x631165d9261e2c73,
+    0x8daa631b9c8fd2b3,
+    0x5b9ae5d35a8074d9,
+    0x8c5c3e70fde40dfa,
+    0x6e39742fa7123f13,
 ];

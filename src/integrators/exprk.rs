@@ -232,6 +232,8 @@ struct Modal {
     /// ascending.
     omega: Vec<f64>,
     blocks: Vec<Block>,
+    /// Multiply-adds of one product with Φ or Φᵀ: Σ n_b².
+    work: u64,
 }
 
 struct Block {
@@ -293,7 +295,8 @@ impl Modal {
         }
         let finite = omega.iter().all(|w| w.is_finite()) && blocks.iter().all(|b| b.phi.iter().all(|v| v.is_finite()));
         let len = blocks.iter().map(|b| b.idx.len()).max().unwrap_or(0);
-        finite.then_some((Modal { omega, blocks }, len, omega_resolved, omega_stepped))
+        let work = blocks.iter().map(|b| (b.idx.len() * b.idx.len()) as u64).sum();
+        finite.then_some((Modal { omega, blocks, work }, len, omega_resolved, omega_stepped))
     }
 
     /// q = Φ η and qd = Φ η̇ in one pass over each block (`tmp` of twice the
@@ -464,7 +467,7 @@ impl ExpRk {
             err_old: ERR_OLD_MIN,
             n,
             loaded: false,
-            modal: Modal { omega: Vec::new(), blocks: Vec::new() },
+            modal: Modal { omega: Vec::new(), blocks: Vec::new(), work: 0 },
             tmp: Vec::new(),
             h_cap: f64::INFINITY,
             omega2: Vec::new(),
@@ -566,6 +569,7 @@ impl ExpRk {
         modal.to_physical2(q, qd, x, v, tmp);
         sys.second_order_force(t, y, f);
         stats.rhs_evaluations += 1;
+        stats.modal_products += 3 * modal.work;
         if !f.iter().all(|v| v.is_finite()) {
             return Err(IntegrationError::NonFinite { t });
         }
@@ -722,6 +726,7 @@ impl ExpRk {
             }
             let (eq, eqd) = self.err.split_at_mut(n);
             self.modal.to_physical2(eq, eqd, &self.ux, &self.uv, &mut self.tmp);
+            self.state.stats.modal_products += 2 * self.modal.work;
             norm += wrms_norm(&self.state.tol, &self.err, &self.state.y, &self.ynew);
         }
         Ok(norm)
@@ -739,6 +744,7 @@ impl ExpRk {
         self.modal.to_modal(&mut self.x, &self.f, &mut self.tmp);
         dense::gemv_slice(&mut self.f, m, qd);
         self.modal.to_modal(&mut self.v, &self.f, &mut self.tmp);
+        self.state.stats.modal_products += 2 * self.modal.work;
         let t = self.state.t;
         Self::remainder(
             sys,
@@ -1094,6 +1100,25 @@ mod tests {
         assert!(seen_steps as f64 >= 0.99 * t_end * 1000.0, "{seen_steps} steps: the ringing mode is not resolved");
         assert!(e_seen < 1e-5, "resolved: {e_seen:e}");
         assert!(e_blind > 10.0 * e_seen, "stepped over: {e_blind:e}, resolved: {e_seen:e}");
+    }
+
+    /// The products with Φ are counted (Σ n_b² = 2 for the pair's two
+    /// one-mode blocks): three per right-hand side at least, and no more
+    /// than that plus six per step (the estimate) and two per call.
+    #[test]
+    fn the_modal_products_are_counted() {
+        let mut ex = ExpRk::new(4, Tolerances { rtol: 1e-8, atol: 1e-12 });
+        ex.reset(0.0, &Y0);
+        let calls = 10;
+        for k in 1..=calls {
+            ex.advance(&mut StiffPair::new(), k as f64 * 0.1, 10_000_000).unwrap();
+        }
+        let s = ex.stats();
+        let (lo, hi) = (
+            2 * 3 * s.rhs_evaluations,
+            2 * (3 * s.rhs_evaluations + 6 * (s.steps_accepted + s.steps_rejected) + 2 * calls),
+        );
+        assert!((lo..=hi).contains(&s.modal_products), "{} not in [{lo}, {hi}]", s.modal_products);
     }
 
     #[test]

@@ -130,6 +130,7 @@ impl LinearAuto {
         base.rhs_evaluations = base.rhs_evaluations.saturating_add(s.rhs_evaluations);
         base.jacobian_evaluations = base.jacobian_evaluations.saturating_add(s.jacobian_evaluations);
         base.lu_decompositions = base.lu_decompositions.saturating_add(s.lu_decompositions);
+        base.modal_products = base.modal_products.saturating_add(s.modal_products);
     }
 
     /// Hand (t, y) to the other integrator; `leg` is the length of the call
@@ -386,6 +387,7 @@ impl Integrator for LinearAuto {
             ("auto-integrator rhs-evaluation counter", s.base.rhs_evaluations),
             ("auto-integrator Jacobian-evaluation counter", s.base.jacobian_evaluations),
             ("auto-integrator LU-decomposition counter", s.base.lu_decompositions),
+            ("auto-integrator modal-product counter", s.base.modal_products),
             ("cached-exponential rebuild count", s.cexp_rebuilds),
         ] {
             check_count(what, n)?;

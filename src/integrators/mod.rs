@@ -170,6 +170,12 @@ pub struct Stats {
     /// integrators; for [`Radau5`] one real plus one complex matrix count
     /// as one).
     pub lu_decompositions: u64,
+    /// Multiply-adds of the products with the modal basis, Φ and Φᵀ, of the
+    /// steps ([`ExpRk`]: three per right-hand side, two per part of the
+    /// error estimate and two at a call's start, Σ n_b² each over Φ's
+    /// blocks; its dense output's are not counted). Zero for the other
+    /// integrators.
+    pub modal_products: u64,
 }
 
 #[derive(Clone, Debug, PartialEq)]

@@ -240,52 +240,52 @@ fn every_integrator_is_bit_for_bit_as_recorded() {
 /// interpolation, statistics, rollbacks and the messages of bad arguments
 /// (split from it with the integrators unchanged).
 const EXPECTED_TRAJECTORY: &str = "\
-radau5 duffing 0.0000000001: 0x979305caadaec5c6
-radau5 vdp5 0.0000000001: 0x6875ef66d698c180
-radau5 vdp1000 0.0000000001: 0x4f4cd9714048e210
-dopri5 vdp 0.0000000001: 0x9f10be7c39c38a80
-dop853 duffing 0.0000000001: 0x9189d1a84684afc3
-magnus spun 0.5 0.0000000001: 0x011ef29fccd67f45
-cexp spun 0.5 0.0000000001: 0x50f9a77bd8cf2605
-auto spun 0.5 0.0000000001 switches 6: 0x15750fe531659832
-magnus spun 20 0.0000000001: 0x8003e690b7e01a7f
-cexp spun 20 0.0000000001: 0xd93e113172db2c8b
-auto spun 20 0.0000000001 switches 6: 0x3539c1063ae9c2e6
-radau5 duffing 0.00001: 0xee081ff14e9aa008
-radau5 vdp5 0.00001: 0xc96e58988f0b2850
-radau5 vdp1000 0.00001: 0x377c3a3303296116
-dopri5 vdp 0.00001: 0xc1048a7ba9ae1905
-dop853 duffing 0.00001: 0x042af66e2fa57766
-magnus spun 0.5 0.00001: 0x856d1ea6eb5ef6c9
-cexp spun 0.5 0.00001: 0x84e8bd12c74058da
-auto spun 0.5 0.00001 switches 0: 0x0aaef27bd2c6a080
-magnus spun 20 0.00001: 0x3f536b7940d23219
-cexp spun 20 0.00001: 0xee56b50109920bc9
-auto spun 20 0.00001 switches 6: 0xda18b9801ad27934
+radau5 duffing 0.0000000001: 0x01792193be613b7a
+radau5 vdp5 0.0000000001: 0x464c3d4d585cca4c
+radau5 vdp1000 0.0000000001: 0x92b2e728fdd8f344
+dopri5 vdp 0.0000000001: 0x3f073cececc8c7c4
+dop853 duffing 0.0000000001: 0xa63e0d86d45ee6c3
+magnus spun 0.5 0.0000000001: 0x4e9967f2b1f64909
+cexp spun 0.5 0.0000000001: 0xa9a3efff4d38bb71
+auto spun 0.5 0.0000000001 switches 6: 0x4fded419523ab7e6
+magnus spun 20 0.0000000001: 0xf606b58882aeb3d7
+cexp spun 20 0.0000000001: 0x0a6e2293970e19ef
+auto spun 20 0.0000000001 switches 6: 0xf05b213552c2983e
+radau5 duffing 0.00001: 0x5a8c11e1f78cb958
+radau5 vdp5 0.00001: 0xc1b3070d55c2e3d0
+radau5 vdp1000 0.00001: 0xa97ea30009e887ce
+dopri5 vdp 0.00001: 0xa7b9b52987db179d
+dop853 duffing 0.00001: 0x8b5b8d7c0fca1a9e
+magnus spun 0.5 0.00001: 0xfab0bff34db944ed
+cexp spun 0.5 0.00001: 0x8f0f703511831bce
+auto spun 0.5 0.00001 switches 0: 0xb8ced01de4573eb0
+magnus spun 20 0.00001: 0x3a7d0e818646c121
+cexp spun 20 0.00001: 0x880e045a498b064d
+auto spun 20 0.00001 switches 6: 0x5545c393d07c38e8
 ";
 
 /// The saved-state part: saved states and the messages of refused restores.
 const EXPECTED_SAVED: &str = "\
-radau5 duffing 0.0000000001: 0x1e2fdfdc55b7003d
-radau5 vdp5 0.0000000001: 0xead716e7e9451c69
-radau5 vdp1000 0.0000000001: 0x45b1cd45a23b172f
-dopri5 vdp 0.0000000001: 0x699815c90a3db196
-dop853 duffing 0.0000000001: 0xf361304cb77ba07a
-magnus spun 0.5 0.0000000001: 0x7d71193209f6ef27
-cexp spun 0.5 0.0000000001: 0x1d6b83427217c5d5
-auto spun 0.5 0.0000000001 switches 6: 0x2e53ba04bcdaeab7
-magnus spun 20 0.0000000001: 0xebc48ea9c41ab4f8
-cexp spun 20 0.0000000001: 0xebe23387540ce99b
-auto spun 20 0.0000000001 switches 6: 0x3b9b1e2223e67e98
-radau5 duffing 0.00001: 0x536358432bcd19ec
-radau5 vdp5 0.00001: 0x5deacf3cea5dfba8
-radau5 vdp1000 0.00001: 0x3857bd7766df9254
-dopri5 vdp 0.00001: 0xe39381da359e4056
-dop853 duffing 0.00001: 0x8336fa8b6238d76f
-magnus spun 0.5 0.00001: 0x551e9e31dd3213dc
-cexp spun 0.5 0.00001: 0x62aedad4644b80fb
-auto spun 0.5 0.00001 switches 0: 0xcf01fcfdc3a3462f
-magnus spun 20 0.00001: 0x60b8303270e95f28
-cexp spun 20 0.00001: 0x3f4b7249d1575b65
-auto spun 20 0.00001 switches 6: 0x217eebe7d0b5cc4d
+radau5 duffing 0.0000000001: 0x6ed781daa3a57d5d
+radau5 vdp5 0.0000000001: 0xc0651ef742decc69
+radau5 vdp1000 0.0000000001: 0xfc447637a8600d2f
+dopri5 vdp 0.0000000001: 0x6286569a0a3ebb56
+dop853 duffing 0.0000000001: 0x47c8cb004cc5157a
+magnus spun 0.5 0.0000000001: 0xafeff06a83b48027
+cexp spun 0.5 0.0000000001: 0x82135759c447b295
+auto spun 0.5 0.0000000001 switches 6: 0x3ec8644af1c2dfb7
+magnus spun 20 0.0000000001: 0x48d82cb731412538
+cexp spun 20 0.0000000001: 0xdcd45ab76f5c82db
+auto spun 20 0.0000000001 switches 6: 0x1540743d20a0fe38
+radau5 duffing 0.00001: 0x02ca4b17660c8f2c
+radau5 vdp5 0.00001: 0x76d63cd4c623ff88
+radau5 vdp1000 0.00001: 0xce001a314efe8294
+dopri5 vdp 0.00001: 0xc34d667614a6abd6
+dop853 duffing 0.00001: 0x776255390dffaeef
+magnus spun 0.5 0.00001: 0xfe6c8dcd46f62c9c
+cexp spun 0.5 0.00001: 0xedd7ae5f9c6f677b
+auto spun 0.5 0.00001 switches 0: 0x005f19861fad2acf
+magnus spun 20 0.00001: 0xc7133b50fe955fa8
+cexp spun 20 0.00001: 0x1e2b0088c1c51fe5
+auto spun 20 0.00001 switches 6: 0x005ea93e84dd0b4d
 ";
