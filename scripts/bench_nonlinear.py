@@ -261,7 +261,7 @@ def part_e(args, bins: dict, work: Path, log) -> dict:
             runs_one.append(row)
             log(f"  (e) 1x1, membrane {membrane}, {method} rtol {rtol if rtol is not None else 'default'}: error {bc.fmt(row['error'], '.2e')}, "
                 f"{bc.fmt(row['cost_per_s'], '.3g')} s/s, {row['steps']} steps")
-    # one 1 ms doStep from C: DOP853 (auto) and exprk at the default rtol and at 1e-4
+    # one 1 ms doStep from C: DOP853 (auto) and exprk at the default rtol, exprk at 1e-4
     fmus = {}
     with Binary(bins["this"]):
         fmus["dop853 (auto), default rtol"] = bd.pack({"level": "full"}, work, "e_fmu_dop853")
@@ -575,7 +575,7 @@ def write_md(doc: dict, path: Path) -> None:
     c = doc.get("c", {})
     if "cost_per_s" in c:
         cp = c["cost_per_s"]
-        L += [f"## (c) level full, 3×3 + 2×10×10 in-plane (209 dofs), paper spin-up, first {c['scene']['t_end']} s, DOP853 at the defaults", "",
+        L += [f"## (c) level full, 3×3 + 2×10×10 in-plane (209 dofs), paper spin-up, first {c['scene']['t_end']} s, DOP853 at the default tolerances", "",
               "| tree | cost (s/s) | steps | rhs |", "|---|---|---|---|"]
         for k in cp:
             L.append(f"| {k} | {cp[k]:.4g} | {c['steps'][k]} | {c['rhs'][k]} |")

@@ -477,9 +477,11 @@ def case_jacobi_large_amplitude(ctx):
         runs.append(jacobi_run(ctx, paper, "auto", None, 1000, w_paper))
         runs.append(jacobi_run(ctx, paper, "auto", 1e-8, 1000, w_paper))
     if not ctx.quick:
-        # level full (1×1 + 2×2 in-plane per field) keeps rtol 1e-8: its drift is reported
-        for tol in (None, 1e-10):
-            runs.append(jacobi_run(ctx, one, "auto", tol, 2000, w_one, inplane=[2, 2]))
+        # level full (1×1 + 2×2 in-plane per field) keeps rtol 1e-8: its drift is reported, with auto (DOP853) and
+        # exprk, whose remainder the von Kármán forces dominate at this amplitude
+        for method in ("auto", "exprk"):
+            for tol in (None, 1e-10):
+                runs.append(jacobi_run(ctx, one, method, tol, 2000, w_one, inplane=[2, 2]))
 
     def desc(r):
         tol = _rtol_label(r)
@@ -492,7 +494,7 @@ def case_jacobi_large_amplitude(ctx):
                 if base.get("nfev") and old.get("nfev") else "")
         fig += (f". The default costs {work}{base['wall_s'] / old['wall_s']:.2f}× the wall time of rtol 1e-8 "
                 f"(1×1, {periods} periods)")
-    full = [r for r in runs if r.get("inplane") and r["ok"] and r.get("nfev")]
+    full = [r for r in runs if r.get("inplane") and r["method"] == "auto" and r["ok"] and r.get("nfev")]
     if len(full) == 2:
         fig += (f"; at level full rtol 1e-10 costs {full[1]['nfev'] / full[0]['nfev']:.2f}× the right-hand-side "
                 f"evaluations of its default 1e-8")
@@ -507,7 +509,8 @@ def case_jacobi_large_amplitude(ctx):
              "both levels)",
         criterion="the default run (rtol 1e-10 at the nonlinear level) drifts max|𝓗 − 𝓗(0)|/|𝓗(0)| < 1e-6 over "
                   "the 1e4 periods (2e-7 over the 2000 of --quick); the other settings, and level full (1×1 "
-                  "transverse, 2×2 in-plane per field, 2000 periods, default rtol 1e-8 and 1e-10), are reported",
+                  "transverse, 2×2 in-plane per field, 2000 periods, default rtol 1e-8 and 1e-10, auto and exprk), are "
+                  "reported",
         figure=fig, passed=bool(passed), wall_s=time.perf_counter() - t0, log=[],
         data=dict(omega_nl_1x1=w_one, omega_nl_3x3=w_paper, omega_l=wl,
                   runs=[{k: v for k, v in r.items() if k not in ("H", "t")} for r in runs],
@@ -565,12 +568,12 @@ def case_full_long_steps(ctx):
 def case_full_exprk(ctx):
     """The paper plate at level full (209 coordinates) through 1 ms doSteps of the spin-up with the exponential
     Runge-Kutta method at rtol 1e-4, released with the membrane out of balance (it rings up to 3.6e5 rad/s),
-    against the DOP853 FMU at its defaults."""
+    against the DOP853 FMU at the default tolerances."""
     t0 = time.perf_counter()
     n = 20 if ctx.quick else 200
     h = 1e-3
     q0 = 0.1 * 0.02
-    cfgs = {"exprk": {"level": "full", "solver": {"method": "exprk", "rtol": 1e-4}}, "dop853": {"level": "full"}}
+    cfgs = {"exprk": {"level": "full", "solver": {"method": "exprk", "rtol": 1e-4}}, "dop853": {"level": "full", "solver": {"method": "dop853"}}}
     res, statuses, walls = {}, [], {}
     for label, cfg in cfgs.items():
         fmu = ctx.fmu(cfg)
@@ -1068,8 +1071,11 @@ def me_errors(fmu, ref, res) -> tuple[float, float, str]:
     outs = ["w_probe"] + [f"q[{i + 1}]" for i in range(fmu.n)]
     if len(res) != len(ref):
         return float("nan"), float("nan"), ""
+    # coordinates the plate's symmetry keeps at zero hold only round-off (peaks of 1e-27 m beside 1e-7 m), which
+    # differs between integrators at any tolerance: left out below 1e-12 of the largest coordinate's peak
+    q_peak = max(float(np.max(np.abs(ref[c]))) for c in outs[1:])
     errs = {c: float(np.max(np.abs(res[c] - ref[c])) / np.max(np.abs(ref[c]))) for c in outs
-            if np.max(np.abs(ref[c])) > 0}
+            if np.max(np.abs(ref[c])) > (1e-12 * q_peak if c.startswith("q[") else 0.0)}
     qs = {c: e for c, e in errs.items() if c.startswith("q[")}
     worst = max(qs, key=qs.get)
     return errs["w_probe"], qs[worst], worst
@@ -1227,7 +1233,8 @@ def write_report(out_dir: Path, cases: list[dict], me: dict | None, quick: bool,
               "`fmpy.simulate_fmu(fmi_type='ModelExchange', solver='CVode', relative_tolerance=rtol)` (BDF, "
               "atol = rtol × the FMU's nominals, inputs from a table at 1 ms), error against the Co-Simulation run "
               "at solver.rtol 1e-12, atol 1e-18 with the same input table, as max |Δ| / max |reference| over the "
-              "1 ms grid, for w_probe and the worst q[i]. New nominals: the FMU's (docs/model.md §5.9). Old: every "
+              "1 ms grid, for w_probe and the worst q[i] (of the coordinates whose reference peak exceeds 1e-12 of the "
+              "largest: those the plate's symmetry keeps at zero hold only round-off). New nominals: the FMU's (docs/model.md §5.9). Old: every "
               "q 0.02, every qd 30.9 (an FMU2Model whose getNominalsOfContinuousStates returns them, passed as "
               "`fmu_instance`).", "",
               "| scene | rtol | w_probe new | w_probe old | worst q new | worst q old | wall new / old (s) |",
