@@ -666,7 +666,9 @@ fn memory(s: &Sizes) -> (f64, f64) {
 /// visible in the counters and not counted); for `magnus`, one Padé-13
 /// exponential of size 2n + 1 per step (≈ 20 N³); for `radau5`, each LU
 /// decomposition of the real and the complex 2n × 2n iteration matrices
-/// (≈ (10/3)(2n)³).
+/// (≈ (10/3)(2n)³); for `exprk`, its products with the modal basis
+/// ([`crate::integrators::Stats::modal_products`], two flops each) and
+/// [`EXPRK_STEP_OPS`] per step and mode.
 ///
 /// `split_intervals`: the intervals of the level averaged's split flow
 /// (`Simulation::split_intervals`), each two maps of about 22 n² operations
