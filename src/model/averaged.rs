@@ -117,11 +117,14 @@ const THIRD_ORDER: f64 = 0.75;
 /// Where the third order of [`own_series`] fades: r_o ≈ [`THIRD_TAPER`]
 /// and above (r_o = δ_kk/ω_k of the oscillation). The third order is the
 /// leading remainder of a weakly nonlinear oscillation only (ε ≈ 6e-3 on the
-/// paper's scene, where the taper takes 1.4 % of it); untapered, far
-/// outside that range it breaks the split flow's conservation of each
-/// mode's amplitude (the hard case averaged_far_out, released at 1 h,
-/// r ≈ 0.6: the amplitude grows by 70 % over 0.2 s under an ω̇ square
-/// wave), which the second order alone keeps.
+/// paper's scene, where the taper takes 1.4 % of it). Untapered, far
+/// outside that range it steepens δ(A²) until the [`SWEEPS`] no longer
+/// converge (at r ≈ 0.6 each shrinks the error only by ≈ 0.8): the frozen
+/// Ω'_k then depends on the phase at which an interval begins, and the
+/// split flow pumps the amplitude (the hard case averaged_far_out,
+/// released at 1 h under an ω̇ square wave, run with the taper removed:
+/// the peak of |w_probe| 2.31 × the level nonlinear's with 4 sweeps, 1.037
+/// with 8, 1.004 with 16; 1.011 tapered with 4).
 const THIRD_TAPER: f64 = 0.05;
 
 /// The second and third orders of mode k's own shift in units of ω_k:
