@@ -688,7 +688,7 @@ pub fn run_work(cfg: &Config, stats: &crate::integrators::Stats, model_evaluatio
     // and, per step and mode, the stage combinations, the remainder's
     // history and the estimate's weights (EXPRK_STEP_OPS)
     w += Work::dense(2.0 * stats.modal_products as f64);
-    if stats.modal_products > 0 {
+    if cfg.solver.method == Method::Exprk {
         w += Work::other((stats.steps_accepted + stats.steps_rejected) as f64 * EXPRK_STEP_OPS * s.nd as f64);
     }
     w += Work::other(split_intervals as f64 * 22.0 * (s.nd * s.nd) as f64);
