@@ -40,6 +40,14 @@ rule), giving the tables' "ratio (all outputs)" columns (peer cost / cost of
 our best method with every output) and the plots' dotted series. These
 re-runs do not count against the scene budget.
 
+Our series: DOPRI5, DOP853 and Radau5 everywhere; exprk (the exponential
+Runge–Kutta method) at the von Kármán levels (scenes cfff and full); Magnus,
+cexp and auto at the linear levels (the paper scene).
+
+--scenes runs a subset and keeps the other scenes of the report already in
+--out-dir (their raw runs, re-analysed, each section naming the run that
+made it), so one scene can be regenerated alone.
+
 Writes into --out-dir (default docs/bench): work_precision_<scene>.png,
 work_precision.md (machine header, scenes, references, the --outputs all
 measurement, the cost and ratio table at errors 1e-3, 1e-6, 1e-9, the
@@ -48,6 +56,7 @@ work_precision.json (every run).
 
     .venv/bin/python scripts/bench_work_precision.py            # full run (~30-40 min on 2 cores with the --outputs all re-runs)
     .venv/bin/python scripts/bench_work_precision.py --quick    # < 60 s, used by the smoke test
+    .venv/bin/python scripts/bench_work_precision.py --scenes full   # one scene (~10 min), the others kept
 """
 
 from __future__ import annotations
@@ -68,9 +77,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_common as bc  # noqa: E402
 
 TARGETS = (1e-3, 1e-6, 1e-9)
-OURS = ("dopri5", "dop853", "radau5", "magnus", "cexp", "auto")
+OURS = ("dopri5", "dop853", "radau5", "exprk", "magnus", "cexp", "auto")
 SCIPY = ("DOP853", "Radau", "LSODA")
 LINEAR_LEVELS = ("linear", "stiffened")
+SCENES_ORDER = ("paper", "cfff", "full")
 
 
 # --------------------------------------------------------------------------
@@ -186,6 +196,9 @@ def series_list(sc: dict, args) -> list[dict]:
     for m in OURS:
         # cexp needs a linear level; auto elsewhere is dop853 (measured already)
         if m in ("magnus", "cexp", "auto") and level not in LINEAR_LEVELS:
+            continue
+        # exprk: the von Kármán levels' exponential method; cexp is exact at the linear ones
+        if m == "exprk" and level in LINEAR_LEVELS:
             continue
         out.append({"key": f"ours:{m}", "label": f"ours {m}", "kind": "ours", "method": m})
     out.append({"key": "cvode", "label": "CVODE (fmpy ME)", "kind": "cvode", "input_mode": "rhs"})
@@ -482,11 +495,14 @@ def plot(res: dict, path: Path) -> None:
     plt.close(fig)
 
 
-def scene_md(res: dict) -> list[str]:
-    """The report section of one scene (raises KeyError & co. on an incomplete record)."""
+def scene_md(res: dict, doc_header: str = "") -> list[str]:
+    """The report section of one scene (raises KeyError & co. on an incomplete record); with the header of the run
+    that made it where that is not the report's own (`doc_header`)."""
     L: list[str] = []
     L += [f"## Scene `{res.get('name', '?')}`: {res.get('title', '')}", ""]
     L += [res.get("note", ""), ""]
+    if res.get("header_run") and res["header_run"] != doc_header:
+        L += ["Run: " + " ".join(res["header_run"].split("\n")).strip(), ""]
     L += [f"- configuration: `{json.dumps(res.get('cfg'))}`", f"- scene: `{json.dumps(res.get('scene'))}`, atol scale {bc.fmt(res.get('q_scale'), 'g')} m"]
     if res.get("sweep"):
         L += ["- rtol sweep: " + ", ".join(f"{t:.0e}" for t in res["sweep"])]
@@ -608,7 +624,7 @@ def write_md(doc: dict, path: Path) -> None:
     ]
     for res in doc.get("scenes", []):
         try:
-            L += scene_md(res)
+            L += scene_md(res, doc.get("header_run", ""))
         except (KeyError, TypeError, ValueError, IndexError, StopIteration) as e:
             L += [f"## Scene `{res.get('name', '?')}`", "", f"**this scene's record is incomplete ({type(e).__name__}: {e}); skipped**", ""]
     L += ["## Targets", ""]
@@ -718,15 +734,49 @@ def main(argv=None) -> int:
     finally:
         if not args.work:
             shutil.rmtree(work, ignore_errors=True)
-    doc["targets"] = targets(doc)
     doc["total_wall_s"] = time.perf_counter() - t0
     doc["header"] = doc["header_run"] = header + f"Total benchmark wall time {doc['total_wall_s']:.0f} s.\n"
+    for res in doc["scenes"]:
+        res["header_run"] = doc["header_run"]
+    if args.scenes:
+        merge_kept_scenes(doc, out / "work_precision.json")
+    doc["targets"] = targets(doc)
     write_md(doc, out / "work_precision.md")
     bc.write_json(out / "work_precision.json", jsonable(doc))
     for line in doc["targets"]:
         log(line)
     log(f"wrote {out}/work_precision.md, work_precision.json, work_precision_*.png")
     return 0
+
+
+def merge_kept_scenes(doc: dict, old_json: Path) -> None:
+    """With --scenes: the scenes not run this time are kept from the earlier report in --out-dir (its raw runs,
+    re-analysed, each with the header of the run that made it), in the order of SCENES_ORDER, so that one scene
+    can be regenerated without losing the others. Nothing is kept from a report of the other mode (--quick or not)."""
+    try:
+        old = json.loads(old_json.read_text())
+    except (OSError, ValueError):
+        return
+    if not isinstance(old, dict) or bool(old.get("quick")) != bool(doc.get("quick")):
+        return
+    ran = {r.get("name") for r in doc["scenes"]}
+    kept = []
+    for res in old.get("scenes", []):
+        if res.get("name") in ran:
+            continue
+        res.setdefault("header_run", old.get("header_run", old.get("header", "")))
+        res.pop("analysis", None)
+        if "series" in res and "reference" in res:
+            try:
+                res["analysis"] = analyse(res)
+            except (KeyError, TypeError, ValueError):
+                res.pop("analysis", None)
+        kept.append(res)
+    order = {name: i for i, name in enumerate(SCENES_ORDER)}
+    doc["scenes"] = sorted(doc["scenes"] + kept, key=lambda r: order.get(r.get("name"), len(order)))
+    if kept:
+        doc["header"] += ("Scenes " + ", ".join(f"`{r['name']}`" for r in kept) + " kept from the earlier report "
+                          "(the header of their own run is given in their section).\n")
 
 
 def jsonable(o):

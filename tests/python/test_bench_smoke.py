@@ -4,7 +4,9 @@ benchmarked runs compute only w_probe (`plate simulate --outputs w_probe`,
 like the peers) while the separate `--outputs all` measurement computes
 every output over the same integration, and the measured errors of at least
 one of our methods fall with the tolerance (so a broken error measure,
-reference or runner fails here, not only in the full benchmark)."""
+reference or runner fails here, not only in the full benchmark), exprk
+runs at the von Kármán levels, and a run of one scene (--scenes) keeps the
+others of the report it rewrites."""
 
 from __future__ import annotations
 
@@ -142,3 +144,32 @@ def test_quick_benchmark_outputs(plate, tmp_path):
     assert {k: [r[0] for r in v] for k, v in t2.items()} == {k: [r[0] for r in v] for k, v in tables.items()}
     assert t2 == tables  # the same numbers: the analysis depends on the recorded runs only
     assert md2.count("our cost with every output computed") == len(SCENES)
+
+    # exprk is a series at the von Kármán levels (cfff: nonlinear, full: full), not at the stiffened paper scene,
+    # and its error falls with the tolerance at the level full
+    by_name = {sc["name"]: sc for sc in doc["scenes"]}
+    assert "ours:exprk" not in {s["key"] for s in by_name["paper"]["series"]}
+    for name in ("cfff", "full"):
+        assert "ours:exprk" in {s["key"] for s in by_name[name]["series"]}, name
+    ex = next(s for s in by_name["full"]["series"] if s["key"] == "ours:exprk")
+    pts = sorted((r["rtol"], r["err"]) for r in ex["runs"] if r.get("ok"))
+    assert len(pts) == 3 and pts[0][1] < pts[-1][1], pts
+
+    # one scene again into the same directory: the others are kept as they were, with their own run's header
+    p = subprocess.run([sys.executable, str(SCRIPT), "--quick", "--scenes", "full", "--out-dir", str(out)], capture_output=True, text=True, timeout=600, env=env)
+    assert p.returncode == 0, p.stderr[-3000:]
+    doc3 = json.loads(js_path.read_text())
+    assert [sc["name"] for sc in doc3["scenes"]] == list(SCENES)
+    for old, new in zip(doc["scenes"], doc3["scenes"]):
+        if old["name"] == "full":
+            assert new["header_run"] != old["header_run"]  # rerun
+        else:
+            strip = lambda r: {k: v for k, v in r.items() if k != "analysis"}
+            assert strip(new) == strip(old), old["name"]
+    md3 = md_path.read_text()
+    assert "kept from the earlier report" in md3
+    t3 = _tables(md3)
+    assert set(t3) == set(SCENES) and t3["paper"] == tables["paper"] and t3["cfff"] == tables["cfff"]
+    for name in ("paper", "cfff"):
+        sec = md3.split(f"## Scene `{name}`", 1)[1].split("\n## ", 1)[0]
+        assert "Run: " in sec, name  # the header of the run that made the kept scene
