@@ -34,7 +34,9 @@ targets in brackets):
     (--full-steps steps) for DOP853 (auto) and exprk [<= 10 ms]; and
     the ringing membrane: one transverse mode with the same in-plane
     basis, first --exprk-one-t-end s, from the given (ringing) start and
-    from the membrane's balance;
+    from the membrane's balance; and exprk's error against the amplitude
+    (1×1 + 2×2 in-plane, constant speed, q[1] = 0.1, 1 and 5 h, first
+    --exprk-amp-t-end s) beside DOP853's;
 (d) level nonlinear against the transverse mode count n = k² (k = 1 …
     --kmax), the scene of docs/bench/scaling.md (constant speed ω₁/3,
     every mode at 1e-3 h), DOP853 at rtol 1e-8: cost per simulated second
@@ -261,6 +263,25 @@ def part_e(args, bins: dict, work: Path, log) -> dict:
             runs_one.append(row)
             log(f"  (e) 1x1, membrane {membrane}, {method} rtol {rtol if rtol is not None else 'default'}: error {bc.fmt(row['error'], '.2e')}, "
                 f"{bc.fmt(row['cost_per_s'], '.3g')} s/s, {row['steps']} steps")
+    # exprk's error against the amplitude: a small in-plane basis (1×1 + 2×2 per field), constant speed 2π rad/s,
+    # q[1] = A h from the membrane as given. DOP853's step is held there by the in-plane modes' stability limit, so its
+    # error lies far below its tolerance; exprk's follows its tolerance step by step, and the von Kármán remainder grows as A².
+    runs_amp = []
+    scene_amp = {"profile": "constant", "omega": 2 * math.pi, "t_end": args.exprk_amp_t_end, "dt_out": args.exprk_amp_t_end / 200}
+    for amp in (0.1, 1.0, 5.0):
+        small = {"level": "full", "modes": {"transverse": [1, 1], "inplane": [2, 2]}, "initial": {"q": [amp * H] + [0.0] * 8}}
+        with Binary(bins["this"]):
+            ref_amp = bc.run_plate(with_rtol(small, 1e-12, 1e-16), scene_amp, work / f"e_ref_amp_{amp}", args.timeout)
+        if not ref_amp.get("ok"):
+            log(f"  (e) A/h = {amp}: reference failed: {ref_amp.get('error', '')}")
+            continue
+        for method, rtol in [("dop853", None), ("exprk", None), ("exprk", 1e-6)]:
+            cfg = with_rtol(small, rtol)
+            cfg["solver"]["method"] = method
+            row = accuracy_run(args, bins["this"], cfg, scene_amp, ref_amp, work / f"e_amp_{amp}_{method}_{rtol}", amp=amp, method=method, rtol=rtol)
+            runs_amp.append(row)
+            log(f"  (e) A/h = {amp}, {method} rtol {rtol if rtol is not None else 'default'}: error {bc.fmt(row['error'], '.2e')}, "
+                f"{bc.fmt(row['cost_per_s'], '.3g')} s/s, {row['steps']} steps")
     # one 1 ms doStep from C: DOP853 (auto) and exprk at the default rtol, exprk at 1e-4
     fmus = {}
     with Binary(bins["this"]):
@@ -277,7 +298,7 @@ def part_e(args, bins: dict, work: Path, log) -> dict:
     for k in fmus:
         log(f"  (e) doStep {k}: first {first[k] * 1e3:.2f} ms, then {dostep[k] * 1e3:.2f} ms")
     return {"scene": scene, "ref_run_s": ref["run_s"], "runs": runs, "exprk_cost_at_1e-6": {"cost": c, "kind": kind}, "runs_eq": runs_eq,
-            "scene_one": scene_one, "runs_one": runs_one, "dostep_steps": n, "dostep_first_s": first, "dostep_s": dostep}
+            "scene_one": scene_one, "runs_one": runs_one, "scene_amp": scene_amp, "runs_amp": runs_amp, "dostep_steps": n, "dostep_first_s": first, "dostep_s": dostep}
 
 
 def part_d(args, bins: dict, work: Path, log) -> dict:
@@ -632,6 +653,15 @@ def write_md(doc: dict, path: Path) -> None:
                 rt = f"{r['rtol']:g}" if r["rtol"] is not None else "default (1e-8)"
                 L.append(f"| {r['membrane']} | {r['method']} | {rt} | {err(r['error'])} | {bc.fmt(r['cost_per_s'], '.3g')} | {r['steps']} | "
                          f"{r['rhs']} |")
+        if e.get("runs_amp"):
+            L += ["", f"exprk's error against the amplitude: 1×1 transverse + 2×2 in-plane per field, constant speed 2π rad/s, q[1] = A h "
+                      f"(membrane as given), first {e['scene_amp']['t_end']} s, errors against DOP853 at rtol 1e-12 from the same start. "
+                      "DOP853's step is held by the in-plane modes' stability limit, so its error lies far below its tolerance; exprk's "
+                      "error follows its tolerance step by step and accumulates, and its remainder, the von Kármán forces, grows with A²:", "",
+                  "| A/h | method | rtol | error | cost (s/s) | steps | rhs |", "|---|---|---|---|---|---|---|"]
+            for r in e["runs_amp"]:
+                rt = f"{r['rtol']:g}" if r["rtol"] is not None else "default (1e-8)"
+                L.append(f"| {r['amp']:g} | {r['method']} | {rt} | {err(r['error'])} | {bc.fmt(r['cost_per_s'], '.3g')} | {r['steps']} | {r['rhs']} |")
         L += ["", f"One 1 ms fmi2DoStep at the level full from C (scripts/dostep_loop.c, the paper's spin-up inputs, q_start[1] = 0.1 h; "
                   f"the first doStep alone, the next {e['dostep_steps'] - 1} as the difference of a {e['dostep_steps']}-step and a 1-step run, "
                   "medians of the repeats; target ≤ 10 ms):", "", "| FMU | first doStep (ms) | later doSteps (ms each) |", "|---|---|---|"]
@@ -728,6 +758,7 @@ def main(argv=None) -> int:
     ap.add_argument("--exprk-t-end", type=float, default=0.02, help="window of part (e)")
     ap.add_argument("--h-t-end", type=float, default=0.2, help="window of part (h)")
     ap.add_argument("--exprk-one-t-end", type=float, default=0.05, help="window of part (e)'s one-transverse-mode scene")
+    ap.add_argument("--exprk-amp-t-end", type=float, default=0.1, help="window of part (e)'s amplitude sweep (1×1 + 2×2)")
     ap.add_argument("--full-steps", type=int, default=30, help="1 ms doSteps per FMU in part (e)")
     ap.add_argument("--quick", action="store_true", help="t_end 0.2 s, three tolerances, 500 doSteps, one repeat, k ≤ 4")
     ap.add_argument("--out-dir", default=str(ROOT / "docs" / "bench"))
@@ -736,6 +767,7 @@ def main(argv=None) -> int:
     if args.quick:
         args.t_end, args.steps, args.repeats, args.full_t_end, args.kmax = 0.2, 500, 1, 0.002, 4
         args.exprk_t_end, args.exprk_one_t_end, args.full_steps = 0.005, 0.01, 5
+        args.exprk_amp_t_end = 0.02
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
 

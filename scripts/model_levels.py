@@ -12,10 +12,10 @@ Scenes:
             spin-up to 2π rad/s over 25 s, x3(0) = 0.1, its first 5 s (the
             nonlinear reference costs ~20 s per simulated second);
             reference: level nonlinear, 3×3 modes (level full is not run
-            here: at its cost of about 43 s per simulated second with
-            DOP853, what auto runs there (docs/bench/nonlinear.md (e), the
-            first 20 ms of this scene), each of its candidates would take
-            minutes);
+            here: at its cost of tens of seconds per simulated second
+            with DOP853, what auto runs there (docs/bench/nonlinear.md (e),
+            the first 20 ms of this scene), each of its candidates would
+            take minutes);
   fast      the same plate spun up to half its first natural frequency in
             40 ms, 50 ms (Euler and Coriolis loads excite in-plane modes);
             reference: level full, 3×3 modes;
