@@ -620,9 +620,14 @@ def write_md(doc: dict, path: Path) -> None:
             # the CSV holds 13 significant digits: a zero difference is below them
             return "< 1e-13" if x == 0.0 else bc.fmt(x, ".2e")
 
-        for r in e["runs"]:
+        def run_row(r: dict, *lead: str) -> str:
+            """A table row of part (e): the leading cells, method, rtol, error, cost, steps, rhs."""
             rt = f"{r['rtol']:g}" if r["rtol"] is not None else "default (1e-8)"
-            L.append(f"| {r['tree']} | {r['method']} | {rt} | {err(r['error'])} | {bc.fmt(r['cost_per_s'], '.3g')} | {r['steps']} | {r['rhs']} |")
+            cells = [*lead, r["method"], rt, err(r["error"]), bc.fmt(r["cost_per_s"], ".3g"), str(r["steps"]), str(r["rhs"])]
+            return "| " + " | ".join(cells) + " |"
+
+        for r in e["runs"]:
+            L.append(run_row(r, r["tree"]))
         ce = e["exprk_cost_at_1e-6"]["cost"]
         base = next((r for r in e["runs"] if r["tree"] == "baseline" and r["ok"]), None)
         this = next((r for r in e["runs"] if r["tree"] == "this" and r["method"] == "dop853" and r["ok"]), None)
@@ -638,9 +643,7 @@ def write_md(doc: dict, path: Path) -> None:
             L += ["", "The same scene from the membrane's balance (`initial.membrane = \"equilibrium\"`: no in-plane ringing), errors "
                       "against DOP853 at rtol 1e-12 from that start:", "",
                   "| method | rtol | error | cost (s/s) | steps | rhs |", "|---|---|---|---|---|---|"]
-            for r in e["runs_eq"]:
-                rt = f"{r['rtol']:g}" if r["rtol"] is not None else "default (1e-8)"
-                L.append(f"| {r['method']} | {rt} | {err(r['error'])} | {bc.fmt(r['cost_per_s'], '.3g')} | {r['steps']} | {r['rhs']} |")
+            L += [run_row(r) for r in e["runs_eq"]]
         if e.get("runs_one"):
             L += ["", f"The ringing membrane (`src/integrators/exprk.rs`, **Ringing**): one transverse mode (1×1) with the 10×10 in-plane basis "
                       f"per field of the scene above, the paper's spin-up from q[1] = 0.1 h, first {e['scene_one']['t_end']} s. No transverse mode "
@@ -649,19 +652,14 @@ def write_md(doc: dict, path: Path) -> None:
                       "(`tests/verification.rs`, exprk_resolves_the_ringing_membrane, checks the first 20 ms against the estimate "
                       "without it), and steps over the faster ones. Errors against DOP853 at rtol 1e-12 from the same start:", "",
                   "| initial.membrane | method | rtol | error | cost (s/s) | steps | rhs |", "|---|---|---|---|---|---|---|"]
-            for r in e["runs_one"]:
-                rt = f"{r['rtol']:g}" if r["rtol"] is not None else "default (1e-8)"
-                L.append(f"| {r['membrane']} | {r['method']} | {rt} | {err(r['error'])} | {bc.fmt(r['cost_per_s'], '.3g')} | {r['steps']} | "
-                         f"{r['rhs']} |")
+            L += [run_row(r, r["membrane"]) for r in e["runs_one"]]
         if e.get("runs_amp"):
             L += ["", f"exprk's error against the amplitude: 1×1 transverse + 2×2 in-plane per field, constant speed 2π rad/s, q[1] = A h "
                       f"(membrane as given), first {e['scene_amp']['t_end']} s, errors against DOP853 at rtol 1e-12 from the same start. "
                       "DOP853's step is held by the in-plane modes' stability limit, so its error lies far below its tolerance; exprk's "
                       "error follows its tolerance step by step and accumulates, and its remainder, the von Kármán forces, grows with A²:", "",
                   "| A/h | method | rtol | error | cost (s/s) | steps | rhs |", "|---|---|---|---|---|---|---|"]
-            for r in e["runs_amp"]:
-                rt = f"{r['rtol']:g}" if r["rtol"] is not None else "default (1e-8)"
-                L.append(f"| {r['amp']:g} | {r['method']} | {rt} | {err(r['error'])} | {bc.fmt(r['cost_per_s'], '.3g')} | {r['steps']} | {r['rhs']} |")
+            L += [run_row(r, f"{r['amp']:g}") for r in e["runs_amp"]]
         L += ["", f"One 1 ms fmi2DoStep at the level full from C (scripts/dostep_loop.c, the paper's spin-up inputs, q_start[1] = 0.1 h; "
                   f"the first doStep alone, the next {e['dostep_steps'] - 1} as the difference of a {e['dostep_steps']}-step and a 1-step run, "
                   "medians of the repeats; target ≤ 10 ms):", "", "| FMU | first doStep (ms) | later doSteps (ms each) |", "|---|---|---|"]
