@@ -707,10 +707,10 @@ def case_averaged_far_out(ctx):
 
 # --------------------------------------------------------------------------- communication step independence
 
-def case_step_independence(ctx):
-    t0 = time.perf_counter()
-    fmu = ctx.fmu(None)
-    t_end = 0.6 if ctx.quick else 2.0
+def _step_independence_runs(fmu, t_end: float) -> tuple[np.ndarray, dict]:
+    """The step-independence scene (q[1](0) = 2 mm, ω̇ = 0.5 rad/s² to t_end/2, then 0) through `fmu` with communication
+    steps 0.1 s and 1e-4 s: the largest difference at the 0.1 s points of w_probe, tau_hub (against their peaks) and each
+    q[i] (against the largest q), and the wall time of each run."""
     t_ramp = t_end / 2  # on the 0.1 s grid
     res = {}
     walls = {}
@@ -734,18 +734,37 @@ def case_step_independence(ctx):
     # w_probe, tau_hub against their peaks, every q[i] against the largest q
     scale = np.max(np.abs(b), axis=0)
     scale[2:] = np.max(scale[2:])
-    d = np.max(np.abs(a - b), axis=0) / scale
+    return np.max(np.abs(a - b), axis=0) / scale, walls
+
+
+# the level full on a small basis, with the default method (DOP853) and with exprk: reported beside the paper plate
+STEP_FULL = {"level": "full", "modes": {"transverse": [2, 2], "inplane": [3, 3]}}
+
+
+def case_step_independence(ctx):
+    t0 = time.perf_counter()
+    t_end = 0.6 if ctx.quick else 2.0
+    d, walls = _step_independence_runs(ctx.fmu(None), t_end)
     worst = float(np.max(d))
+    full = {}
+    for method in ("auto", "exprk"):
+        cfg = {**STEP_FULL, "solver": {"method": method}}
+        df, wf = _step_independence_runs(ctx.fmu(cfg), t_end)
+        full[method] = dict(worst=float(np.max(df)), w_probe=float(df[0]), tau_hub=float(df[1]),
+                            walls={str(k): v for k, v in wf.items()})
+    fig = (f"worst {worst:.1e} (w_probe {d[0]:.1e}, tau_hub {d[1]:.1e}); wall {walls[0.1]:.2f} s vs {walls[1e-4]:.2f} s. "
+           "Level full 2×2 + 2×3×3, default rtol: " + "; ".join(
+               f"{'auto (DOP853)' if m == 'auto' else m} worst {v['worst']:.1e}" for m, v in full.items()))
     return dict(
         name="step_independence", title="Communication steps 0.1 s vs 1e-4 s",
-        what=f"paper plate, q[1](0) = 2 mm, ω̇ = 0.5 rad/s² for {t_ramp} s then 0, to {t_end} s; omega_dot set at "
-             "every communication point, omega left to the FMU's input model",
-        criterion="w_probe, tau_hub at the 0.1 s points within 1e-6 of their peaks, every q[i] within 1e-6 of "
-                  "the largest q",
-        figure=f"worst {worst:.1e} (w_probe {d[0]:.1e}, tau_hub {d[1]:.1e}); wall {walls[0.1]:.2f} s vs "
-               f"{walls[1e-4]:.2f} s",
-        passed=bool(worst < 1e-6), wall_s=time.perf_counter() - t0, log=[],
-        data=dict(rel_diff=d.tolist(), worst=worst, walls={str(k): v for k, v in walls.items()}), plot=None,
+        what=f"paper plate, q[1](0) = 2 mm, ω̇ = 0.5 rad/s² for {t_end / 2} s then 0, to {t_end} s; omega_dot set at "
+             "every communication point, omega left to the FMU's input model; the same at the level full with 2×2 "
+             "transverse and 3×3 in-plane modes per field, with auto (DOP853) and with exprk (reported: exprk's error "
+             "follows its tolerance step by step, docs/bench/nonlinear.md (e))",
+        criterion="paper plate: w_probe, tau_hub at the 0.1 s points within 1e-6 of their peaks, every q[i] within 1e-6 "
+                  "of the largest q",
+        figure=fig, passed=bool(worst < 1e-6), wall_s=time.perf_counter() - t0, log=[],
+        data=dict(rel_diff=d.tolist(), worst=worst, walls={str(k): v for k, v in walls.items()}, full=full), plot=None,
     )
 
 
