@@ -35,8 +35,9 @@ targets in brackets):
     the ringing membrane: one transverse mode with the same in-plane
     basis, first --exprk-one-t-end s, from the given (ringing) start and
     from the membrane's balance; and exprk's error against the amplitude
-    (1×1 + 2×2 in-plane, constant speed, q[1] = 0.1, 1 and 5 h, first
-    --exprk-amp-t-end s) beside DOP853's;
+    (1×1 + 2×2 in-plane, constant speed, q[1] = 0.1, 1 and 5 h, the
+    membrane as given and at its balance, first --exprk-amp-t-end s)
+    beside DOP853's;
 (d) level nonlinear against the transverse mode count n = k² (k = 1 …
     --kmax), the scene of docs/bench/scaling.md (constant speed ω₁/3,
     every mode at 1e-3 h), DOP853 at rtol 1e-8: cost per simulated second
@@ -264,24 +265,28 @@ def part_e(args, bins: dict, work: Path, log) -> dict:
             log(f"  (e) 1x1, membrane {membrane}, {method} rtol {rtol if rtol is not None else 'default'}: error {bc.fmt(row['error'], '.2e')}, "
                 f"{bc.fmt(row['cost_per_s'], '.3g')} s/s, {row['steps']} steps")
     # exprk's error against the amplitude: a small in-plane basis (1×1 + 2×2 per field), constant speed 2π rad/s,
-    # q[1] = A h from the membrane as given. DOP853's step is held there by the in-plane modes' stability limit, so its
-    # error lies far below its tolerance; exprk's follows its tolerance step by step, and the von Kármán remainder grows as A².
+    # q[1] = A h, the membrane as given (it rings) and at its balance. DOP853's step is held there by the in-plane modes'
+    # stability limit, so its local errors lie far below its tolerance; exprk's come close to its tolerance where the
+    # membrane rings and accumulate over the steps, and the von Kármán remainder grows as A².
     runs_amp = []
     scene_amp = {"profile": "constant", "omega": 2 * math.pi, "t_end": args.exprk_amp_t_end, "dt_out": args.exprk_amp_t_end / 200}
-    for amp in (0.1, 1.0, 5.0):
-        small = {"level": "full", "modes": {"transverse": [1, 1], "inplane": [2, 2]}, "initial": {"q": [amp * H] + [0.0] * 8}}
-        with Binary(bins["this"]):
-            ref_amp = bc.run_plate(with_rtol(small, 1e-12, 1e-16), scene_amp, work / f"e_ref_amp_{amp}", args.timeout)
-        if not ref_amp.get("ok"):
-            log(f"  (e) A/h = {amp}: reference failed: {ref_amp.get('error', '')}")
-            continue
-        for method, rtol in [("dop853", None), ("exprk", None), ("exprk", 1e-6)]:
-            cfg = with_rtol(small, rtol)
-            cfg["solver"]["method"] = method
-            row = accuracy_run(args, bins["this"], cfg, scene_amp, ref_amp, work / f"e_amp_{amp}_{method}_{rtol}", amp=amp, method=method, rtol=rtol)
-            runs_amp.append(row)
-            log(f"  (e) A/h = {amp}, {method} rtol {rtol if rtol is not None else 'default'}: error {bc.fmt(row['error'], '.2e')}, "
-                f"{bc.fmt(row['cost_per_s'], '.3g')} s/s, {row['steps']} steps")
+    for membrane in ("given", "equilibrium"):
+        for amp in (0.1, 1.0, 5.0):
+            small = {"level": "full", "modes": {"transverse": [1, 1], "inplane": [2, 2]},
+                     "initial": {"q": [amp * H] + [0.0] * 8, "membrane": membrane}}
+            with Binary(bins["this"]):
+                ref_amp = bc.run_plate(with_rtol(small, 1e-12, 1e-16), scene_amp, work / f"e_ref_amp_{membrane}_{amp}", args.timeout)
+            if not ref_amp.get("ok"):
+                log(f"  (e) A/h = {amp}, membrane {membrane}: reference failed: {ref_amp.get('error', '')}")
+                continue
+            for method, rtol in [("dop853", None), ("exprk", None), ("exprk", 1e-6)]:
+                cfg = with_rtol(small, rtol)
+                cfg["solver"]["method"] = method
+                row = accuracy_run(args, bins["this"], cfg, scene_amp, ref_amp, work / f"e_amp_{membrane}_{amp}_{method}_{rtol}",
+                                   membrane=membrane, amp=amp, method=method, rtol=rtol)
+                runs_amp.append(row)
+                log(f"  (e) A/h = {amp}, membrane {membrane}, {method} rtol {rtol if rtol is not None else 'default'}: error "
+                    f"{bc.fmt(row['error'], '.2e')}, {bc.fmt(row['cost_per_s'], '.3g')} s/s, {row['steps']} steps")
     # one 1 ms doStep from C: DOP853 (auto) and exprk at the default rtol, exprk at 1e-4
     fmus = {}
     with Binary(bins["this"]):
@@ -654,12 +659,14 @@ def write_md(doc: dict, path: Path) -> None:
                   "| initial.membrane | method | rtol | error | cost (s/s) | steps | rhs |", "|---|---|---|---|---|---|---|"]
             L += [run_row(r, r["membrane"]) for r in e["runs_one"]]
         if e.get("runs_amp"):
-            L += ["", f"exprk's error against the amplitude: 1×1 transverse + 2×2 in-plane per field, constant speed 2π rad/s, q[1] = A h "
-                      f"(membrane as given), first {e['scene_amp']['t_end']} s, errors against DOP853 at rtol 1e-12 from the same start. "
-                      "DOP853's step is held by the in-plane modes' stability limit, so its error lies far below its tolerance; exprk's "
-                      "error follows its tolerance step by step and accumulates, and its remainder, the von Kármán forces, grows with A²:", "",
-                  "| A/h | method | rtol | error | cost (s/s) | steps | rhs |", "|---|---|---|---|---|---|---|"]
-            L += [run_row(r, f"{r['amp']:g}") for r in e["runs_amp"]]
+            L += ["", f"exprk's error against the amplitude: 1×1 transverse + 2×2 in-plane per field, constant speed 2π rad/s, q[1] = A h, "
+                      f"the membrane as given (it rings) and at its balance, first {e['scene_amp']['t_end']} s, errors against DOP853 at "
+                      "rtol 1e-12 from the same start. DOP853's step is held by the in-plane modes' stability limit, so its local errors lie "
+                      "far below its tolerance. exprk's stay within its tolerance, come close to it where the membrane rings (the "
+                      "transverse remainder oscillates with the in-plane modes) and accumulate over the steps; its remainder, the von "
+                      "Kármán forces, grows with A²:", "",
+                  "| initial.membrane | A/h | method | rtol | error | cost (s/s) | steps | rhs |", "|---|---|---|---|---|---|---|---|"]
+            L += [run_row(r, r.get("membrane", "given"), f"{r['amp']:g}") for r in e["runs_amp"]]
         L += ["", f"One 1 ms fmi2DoStep at the level full from C (scripts/dostep_loop.c, the paper's spin-up inputs, q_start[1] = 0.1 h; "
                   f"the first doStep alone, the next {e['dostep_steps'] - 1} as the difference of a {e['dostep_steps']}-step and a 1-step run, "
                   "medians of the repeats; target ≤ 10 ms):", "", "| FMU | first doStep (ms) | later doSteps (ms each) |", "|---|---|---|"]
