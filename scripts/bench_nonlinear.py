@@ -266,8 +266,8 @@ def part_e(args, bins: dict, work: Path, log) -> dict:
                 f"{bc.fmt(row['cost_per_s'], '.3g')} s/s, {row['steps']} steps")
     # exprk's error against the amplitude: a small in-plane basis (1×1 + 2×2 per field), constant speed 2π rad/s,
     # q[1] = A h, the membrane as given (it rings) and at its balance. DOP853's step is held there by the in-plane modes'
-    # stability limit, so its local errors lie far below its tolerance; exprk's come close to its tolerance where the
-    # membrane rings and accumulate over the steps, and the von Kármán remainder grows as A².
+    # stability limit, so its local errors lie far below its tolerance; exprk's stay within its tolerance and, where the
+    # membrane rings, add up over the steps, and the von Kármán remainder grows as A².
     runs_amp = []
     scene_amp = {"profile": "constant", "omega": 2 * math.pi, "t_end": args.exprk_amp_t_end, "dt_out": args.exprk_amp_t_end / 200}
     for membrane in ("given", "equilibrium"):
@@ -662,9 +662,9 @@ def write_md(doc: dict, path: Path) -> None:
             L += ["", f"exprk's error against the amplitude: 1×1 transverse + 2×2 in-plane per field, constant speed 2π rad/s, q[1] = A h, "
                       f"the membrane as given (it rings) and at its balance, first {e['scene_amp']['t_end']} s, errors against DOP853 at "
                       "rtol 1e-12 from the same start. DOP853's step is held by the in-plane modes' stability limit, so its local errors lie "
-                      "far below its tolerance. exprk's stay within its tolerance, come close to it where the membrane rings (the "
-                      "transverse remainder oscillates with the in-plane modes) and accumulate over the steps; its remainder, the von "
-                      "Kármán forces, grows with A²:", "",
+                      "far below its tolerance. exprk's stay within its tolerance and, where the membrane rings (the transverse "
+                      "remainder oscillates with the in-plane modes), add up over the steps; its remainder, the von Kármán forces, "
+                      "grows with A²:", "",
                   "| initial.membrane | A/h | method | rtol | error | cost (s/s) | steps | rhs |", "|---|---|---|---|---|---|---|---|"]
             L += [run_row(r, r.get("membrane", "given"), f"{r['amp']:g}") for r in e["runs_amp"]]
         L += ["", f"One 1 ms fmi2DoStep at the level full from C (scripts/dostep_loop.c, the paper's spin-up inputs, q_start[1] = 0.1 h; "

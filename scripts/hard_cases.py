@@ -760,8 +760,8 @@ def case_step_independence(ctx):
         what=f"paper plate, q[1](0) = 2 mm, ω̇ = 0.5 rad/s² for {t_end / 2} s then 0, to {t_end} s; omega_dot set at "
              "every communication point, omega left to the FMU's input model; the same at the level full with 2×2 "
              "transverse and 3×3 in-plane modes per field, with auto (DOP853) and with exprk (reported: where the "
-             "membrane rings, from the given start and after the jump of ω̇, exprk's local errors come close to its "
-             "tolerance and accumulate, docs/bench/nonlinear.md (e))",
+             "membrane rings, from the given start and after the jump of ω̇, exprk's local errors, each within its "
+             "tolerance, add up over the steps, docs/bench/nonlinear.md (e))",
         criterion="paper plate: w_probe, tau_hub at the 0.1 s points within 1e-6 of their peaks, every q[i] within 1e-6 "
                   "of the largest q",
         figure=fig, passed=bool(worst < 1e-6), wall_s=time.perf_counter() - t0, log=[],

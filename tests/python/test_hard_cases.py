@@ -97,8 +97,8 @@ def test_communication_step_independence(ctx):
     d = _show(r)
     assert d["worst"] < 1e-6
     assert r["passed"]
-    # the level full's default (DOP853) is as step-independent; exprk differs by its own global error (its local errors
-    # come close to its tolerance where the membrane rings, and accumulate), below 1e-4 here
+    # the level full's default (DOP853) is as step-independent; exprk differs by its own global error (where the
+    # membrane rings its local errors, each within its tolerance, add up over the steps), below 1e-4 here
     full = d["full"]
     assert full["auto"]["worst"] < 1e-6, full
     assert 0.0 < full["exprk"]["worst"] < 1e-4, full
