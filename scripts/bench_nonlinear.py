@@ -666,7 +666,7 @@ def write_md(doc: dict, path: Path) -> None:
                       "remainder oscillates with the in-plane modes), add up over the steps; its remainder, the von Kármán forces, "
                       "grows with A²:", "",
                   "| initial.membrane | A/h | method | rtol | error | cost (s/s) | steps | rhs |", "|---|---|---|---|---|---|---|---|"]
-            L += [run_row(r, r.get("membrane", "given"), f"{r['amp']:g}") for r in e["runs_amp"]]
+            L += [run_row(r, r["membrane"], f"{r['amp']:g}") for r in e["runs_amp"]]
         L += ["", f"One 1 ms fmi2DoStep at the level full from C (scripts/dostep_loop.c, the paper's spin-up inputs, q_start[1] = 0.1 h; "
                   f"the first doStep alone, the next {e['dostep_steps'] - 1} as the difference of a {e['dostep_steps']}-step and a 1-step run, "
                   "medians of the repeats; target ≤ 10 ms):", "", "| FMU | first doStep (ms) | later doSteps (ms each) |", "|---|---|---|"]

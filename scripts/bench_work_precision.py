@@ -749,6 +749,23 @@ def main(argv=None) -> int:
     return 0
 
 
+def reanalyse(res: dict, plot_path: Path | None = None) -> str | None:
+    """The analysis of a scene record read back from a work_precision.json, derived again from its raw runs (the stored
+    one is stale, and keyed by strings in the json), and its plot into `plot_path` if given. A record without runs or
+    reference is left without analysis; one whose runs cannot be analysed too, and the reason is returned."""
+    res.pop("analysis", None)
+    if "series" not in res or "reference" not in res:
+        return None
+    try:
+        res["analysis"] = analyse(res)
+        if plot_path is not None:
+            plot(res, plot_path)
+    except (KeyError, TypeError, ValueError) as e:
+        res.pop("analysis", None)
+        return f"{type(e).__name__}: {e}"
+    return None
+
+
 def merge_kept_scenes(doc: dict, old_json: Path) -> None:
     """With --scenes: the scenes not run this time are kept from the earlier report in --out-dir (its raw runs,
     re-analysed, each with the header of the run that made it), in the order of SCENES_ORDER, so that one scene
@@ -765,12 +782,7 @@ def merge_kept_scenes(doc: dict, old_json: Path) -> None:
         if res.get("name") in ran:
             continue
         res.setdefault("header_run", old.get("header_run", old.get("header", "")))
-        res.pop("analysis", None)
-        if "series" in res and "reference" in res:
-            try:
-                res["analysis"] = analyse(res)
-            except (KeyError, TypeError, ValueError):
-                res.pop("analysis", None)
+        reanalyse(res)
         kept.append(res)
     order = {name: i for i, name in enumerate(SCENES_ORDER)}
     doc["scenes"] = sorted(doc["scenes"] + kept, key=lambda r: order.get(r.get("name"), len(order)))
@@ -805,14 +817,9 @@ def rederive(src: Path, out: Path, argv_txt: list[str]) -> int:
         return 2
     out.mkdir(parents=True, exist_ok=True)
     for res in doc["scenes"]:
-        res.pop("analysis", None)  # stale (and keyed by strings in the json): re-derived below or skipped
-        if "series" in res and "reference" in res:
-            try:
-                res["analysis"] = analyse(res)
-                plot(res, out / f"work_precision_{res.get('name', 'scene')}.png")
-            except (KeyError, TypeError, ValueError) as e:
-                res.pop("analysis", None)
-                print(f"scene {res.get('name')}: cannot re-derive ({type(e).__name__}: {e}), skipped", file=sys.stderr)
+        why = reanalyse(res, out / f"work_precision_{res.get('name', 'scene')}.png")
+        if why:
+            print(f"scene {res.get('name')}: cannot re-derive ({why}), skipped", file=sys.stderr)
     doc["targets"] = targets(doc)
     run_header = doc.get("header_run", doc.get("header", ""))
     doc["header_run"] = run_header

@@ -89,9 +89,10 @@
 //! within the steps, and the local errors, each within the tolerance,
 //! add up over the steps. With 1 × 1 transverse and 2 × 2 in-plane
 //! functions per field at 0.1 h (ωh ≈ 0.7 for the fastest in-plane mode
-//! at the average step), the error over 0.1 s at rtol 1e-8 is 6.8e-7 from the given
-//! start and 5.9e-12 from the membrane's balance (`docs/bench/nonlinear.md`
-//! (e), against DOP853's 2.9e-11 and 1.0e-12).
+//! at the average step), the error over 0.1 s at rtol 1e-8 is 6.8e-7
+//! from the given start and 5.9e-12 from the membrane's balance
+//! (`docs/bench/nonlinear.md` (e), against DOP853's 2.9e-11 and
+//! 1.0e-12).
 //!
 //! **Dense output.** The exact flow of the oscillators under the cubic
 //! in time through G1, hG′, G5 (σ = ½) and G6 (σ = 1):
