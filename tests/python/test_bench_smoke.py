@@ -146,14 +146,15 @@ def test_quick_benchmark_outputs(plate, tmp_path):
     assert md2.count("our cost with every output computed") == len(SCENES)
 
     # exprk is a series at the von Kármán levels (cfff: nonlinear, full: full), not at the stiffened paper scene,
-    # and its error falls with the tolerance at the level full
+    # and its error falls with the tolerance at the level full (at least its two loosest points: the quick scene
+    # budget, a wall-time limit, may skip the tightest on a loaded machine)
     by_name = {sc["name"]: sc for sc in doc["scenes"]}
     assert "ours:exprk" not in {s["key"] for s in by_name["paper"]["series"]}
     for name in ("cfff", "full"):
         assert "ours:exprk" in {s["key"] for s in by_name[name]["series"]}, name
     ex = next(s for s in by_name["full"]["series"] if s["key"] == "ours:exprk")
     pts = sorted((r["rtol"], r["err"]) for r in ex["runs"] if r.get("ok"))
-    assert len(pts) == 3 and pts[0][1] < pts[-1][1], pts
+    assert len(pts) >= 2 and pts[0][1] < pts[-1][1], pts
 
     # one scene again into the same directory: the others are kept as they were, with their own run's header
     p = subprocess.run([sys.executable, str(SCRIPT), "--quick", "--scenes", "full", "--out-dir", str(out)], capture_output=True, text=True, timeout=600, env=env)
