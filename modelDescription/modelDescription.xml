@@ -98,7 +98,7 @@
     <ScalarVariable name="solver.rtol" valueReference="20" description="relative tolerance of the internal integrator; a value set here takes precedence over the tolerance of fmi2SetupExperiment" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" start="1e-8"/>
     </ScalarVariable>
-    <ScalarVariable name="solver.atol" valueReference="21" description="absolute tolerance of the internal integrator (on q in m and qd in m/s)" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="solver.atol" valueReference="21" description="absolute tolerance of the internal integrator (on q in m and qd in m/s); start: the configuration's, 5e-11 times its plate.h where it names none" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" start="1e-12"/>
     </ScalarVariable>
     <ScalarVariable name="q_start[1]" valueReference="300000" description="initial value of q[1]: transverse w3 basis function (1,1) (x index first); order: transverse modes, x index fastest" causality="parameter" variability="fixed" initial="exact">

@@ -131,7 +131,7 @@ def plate_modes(cfg: dict, omega: float = 0.0, work: Path | None = None) -> dict
     return json.loads(out.stdout)
 
 
-_RE_PLATE = re.compile(r"run ([0-9.eE+-]+) s, (\d+) steps \((\d+) rejected\), (\d+) rhs evaluations")
+_RE_PLATE = re.compile(r"run ([0-9.eE+-]+) s, (\d+) steps \((\d+) rejected\), (\d+) rhs evaluations(?:.*?, atol ([0-9.eE+-]+))?")
 _RE_PY = re.compile(r"integration ([0-9.eE+-]+) s.*?(\d+) rhs evaluations")
 
 
@@ -157,11 +157,13 @@ def _simulate(argv_head: list[str], argv_tail: list[str], cfg: dict, scene: dict
 
 def run_plate(cfg: dict, scene: dict, work: Path, timeout: float, outputs: str = "w_probe") -> dict:
     """One `plate simulate --outputs OUTPUTS` (default w_probe only, like the peers; "all" for every
-    output); returns dict(ok, run_s, proc_s, steps, rejected, nfev, outputs, columns, data | error)."""
+    output); returns dict(ok, run_s, proc_s, steps, rejected, nfev, atol (the one in force, where the binary reports it),
+    outputs, columns, data | error)."""
     r, m, _ = _simulate([str(plate_bin())], ["--outputs", outputs], cfg, scene, work, timeout, _RE_PLATE)
     r["outputs"] = outputs
     if m:
-        r.update(run_s=float(m.group(1)), steps=int(m.group(2)), rejected=int(m.group(3)), nfev=int(m.group(4)), columns=list(r["data"]))
+        r.update(run_s=float(m.group(1)), steps=int(m.group(2)), rejected=int(m.group(3)), nfev=int(m.group(4)), columns=list(r["data"]),
+                 atol=float(m.group(5)) if m.group(5) else None)
     return r
 
 

@@ -52,8 +52,10 @@ targets in brackets):
     log-log slope [<= 2]. Its 1 ms doStep is a row of (b);
 (g) the default atol (issue 12, item 2): on the scene of (a), level
     nonlinear at its default rtol and method, atol from the default
-    1e-12 m up to 1e-7 h: error of w_probe against the reference of (a),
-    cost per simulated second, steps and rejected steps;
+    5e-11 h (1e-12 m) up to 1e-7 h: error of w_probe against the reference
+    of (a), cost per simulated second, steps and rejected steps; and on
+    plates of h = 0.005 and 0.08 m (x3(0) = 0.1 h), the default against
+    1e-12 m kept;
 (h) what the level averaged's modelling error on the scene of (a) is
     made of, over its first --h-t-end s: each modal coordinate's share of
     the w_probe error and mode 1's frequency at both levels.
@@ -88,6 +90,7 @@ import bench_dostep as bd  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 H = 0.02  # the paper plate's thickness (m), plate.h's default
+THICKNESSES = (0.005, 0.08)  # (g): plates beside the paper's, each with the default atol and with 1e-12 m
 PAPER = {"profile": "spinup", "omega_s": 2 * math.pi, "t_ramp": 25.0}
 OUTS = ["w_probe", "tau_hub", "J_eff", "tau_state"]
 RIGID_OUTS = ["tau_hub", "J_eff", "tau_state"]
@@ -143,7 +146,7 @@ def accuracy_run(args, exe: Path, cfg: dict, scene: dict, ref: dict, where: Path
     ok = bool(r.get("ok"))
     e = bc.rel_err(ref["data"]["t"], ref["data"]["w_probe"], r["data"]["t"], r["data"]["w_probe"]) if ok else None
     return {**labels, "ok": ok, "error": e, "cost_per_s": r["run_s"] / scene["t_end"] if ok else None,
-            "steps": r.get("steps"), "rejected": r.get("rejected"), "rhs": r.get("nfev")}
+            "steps": r.get("steps"), "rejected": r.get("rejected"), "rhs": r.get("nfev"), "atol_in_force": r.get("atol")}
 
 
 def paper_reference(args, exe: Path, work: Path, tag: str) -> tuple[dict, dict, dict]:
@@ -439,7 +442,22 @@ def part_g(args, bins: dict, work: Path, log) -> dict:
         runs.append(row)
         log(f"  (g) atol {atol:g}: error {bc.fmt(row['error'], '.2e')}, {bc.fmt(row['cost_per_s'], '.3g')} s/s, "
             f"{row['steps']} steps ({row['rejected']} rejected)")
-    return {"scene": scene, "h": H, "runs": runs}
+    # other thicknesses, x3(0) = 0.1 h each: the default (5e-11 h) against the paper plate's 1e-12 m kept fixed
+    thickness = []
+    for h in THICKNESSES:
+        c = {**cfg, "plate": {"h": h}, "initial": {"q": [0.1 * h] + [0.0] * 8}}
+        with Binary(exe):
+            ref_h = bc.run_plate(with_rtol(c, 1e-13, 1e-17), scene, work / f"g_ref_{h:g}", args.timeout)
+        if not ref_h.get("ok"):
+            thickness.append({"h": h, "error": "reference failed: " + ref_h.get("error", "")})
+            continue
+        for atol in (None, 1e-12):
+            row = accuracy_run(args, exe, c if atol is None else {**c, "solver": {"atol": atol}}, scene, ref_h,
+                               work / f"g_{h:g}_{atol}", h=h, default=atol is None)
+            thickness.append(row)
+            log(f"  (g) h {h:g}, atol {bc.fmt(row['atol_in_force'], 'g')}{' (default)' if atol is None else ''}: "
+                f"error {bc.fmt(row['error'], '.2e')}, {bc.fmt(row['cost_per_s'], '.3g')} s/s, {row['steps']} steps")
+    return {"scene": scene, "h": H, "runs": runs, "thickness": thickness}
 
 
 def fit(x: list[float], y: list[float]) -> float:
@@ -725,6 +743,18 @@ def write_md(doc: dict, path: Path) -> None:
                     L.append(f"atol = {r['atol'] / g['h']:.3g} h: {d['cost_per_s'] / r['cost_per_s']:.2f}× cheaper than the default "
                              f"for {r['error'] / d['error']:.3g}× its error.")
         L.append("")
+        if g.get("thickness"):
+            L += ["The same scene on thinner and thicker plates (x3(0) = 0.1 h, references at rtol 1e-13 each): the default atol, "
+                  "5e-11 h as `plate` reports it in force, beside the paper plate's 1e-12 m kept.", "",
+                  "| h (m) | atol (m) | atol / h | default | error | cost (s/s) | steps | rejected |", "|---|---|---|---|---|---|---|---|"]
+            for r in g["thickness"]:
+                if "ok" not in r:
+                    L.append(f"| {r['h']:g} | – | – | – | {r['error']} | – | – | – |")
+                    continue
+                a = r.get("atol_in_force")
+                L.append(f"| {r['h']:g} | {bc.fmt(a, '.3g')} | {bc.fmt(a / r['h'] if a else None, '.3g')} | {'yes' if r['default'] else 'no'} | "
+                         f"{bc.fmt(r['error'], '.2e')} | {bc.fmt(r['cost_per_s'], '.3g')} | {r['steps']} | {r['rejected']} |")
+            L.append("")
     elif "error" in g:
         L += ["## (g) the default atol", "", "failed: " + g["error"], ""]
     hh = doc.get("h", {})

@@ -105,7 +105,7 @@ DEFAULT_CONFIG = {
     "damping": {"alpha": 0.0, "beta": 0.0},
     "rotary_inertia": False,
     "probe": None,  # None: plate centre (ssss) or tip mid-point (cfff)
-    "solver": {"method": "auto", "rtol": 1e-8, "atol": 1e-12},
+    "solver": {"method": "auto", "rtol": 1e-8, "atol": None},  # atol None: 5e-11 × plate.h (m, m/s), as `plate`
     "initial": {"q": [], "qd": []},
 }
 
@@ -115,6 +115,12 @@ _SUBDOCS = ("modes", "plate", "material", "hub", "damping", "solver", "initial")
 
 class ConfigError(ValueError):
     pass
+
+
+def default_atol(cfg: "Config") -> float:
+    """solver.atol, or 5e-11 × plate.h where the configuration names none (the default of `plate`)."""
+    a = cfg.doc["solver"]["atol"]
+    return float(a) if a is not None else 5e-11 * float(cfg.doc["plate"]["h"])
 
 
 @dataclass
@@ -1232,7 +1238,7 @@ def main(argv=None) -> int:
     s.add_argument("--out", required=True)
     s.add_argument("--method", default="DOP853", help="solve_ivp method: DOP853, RK45, Radau, BDF, LSODA")
     s.add_argument("--rtol", type=float, default=None, help="default: config solver.rtol")
-    s.add_argument("--atol", type=float, default=None, help="default: config solver.atol")
+    s.add_argument("--atol", type=float, default=None, help="default: config solver.atol, else 5e-11 × plate.h")
     s.add_argument("--kernel", default="auto", choices=["auto", "points", "tensor"], help="membrane-force evaluation (see make_rhs)")
     mo = sub.add_parser("modes", help="linearised frequencies (rad/s) as JSON")
     mo.add_argument("--config")
@@ -1247,7 +1253,7 @@ def main(argv=None) -> int:
         print(json.dumps(frequencies(cfg, args.omega), indent=2))
         return 0
     rtol = args.rtol if args.rtol is not None else float(cfg.doc["solver"]["rtol"])
-    atol = args.atol if args.atol is not None else float(cfg.doc["solver"]["atol"])
+    atol = args.atol if args.atol is not None else default_atol(cfg)
     t0 = time.perf_counter()
     m = get_model(cfg)
     t_asm = time.perf_counter() - t0

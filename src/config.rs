@@ -248,14 +248,26 @@ pub struct Solver {
     /// through [`Config::rtol`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rtol: Option<f64>,
-    pub atol: f64,
+    /// Absolute tolerance (on q in m and on q̇ in m/s); omitted:
+    /// [`DEFAULT_ATOL_PER_THICKNESS`] × plate.h (read it through
+    /// [`Config::atol`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub atol: Option<f64>,
 }
 
 impl Default for Solver {
     fn default() -> Self {
-        Solver { method: Method::Auto, rtol: None, atol: 1e-12 }
+        Solver { method: Method::Auto, rtol: None, atol: None }
     }
 }
+
+/// The absolute tolerance where the configuration names none, per metre of
+/// plate thickness: atol = 5e-11 h (m on q, m/s on q̇), 1e-12 on the paper's
+/// plate (h = 0.02 m). The von Kármán coupling and the amplitudes of a scene
+/// scale with h, so the default asks every plate for the same accuracy
+/// relative to its thickness (`docs/bench/nonlinear.md` (g): on the paper
+/// scene at the level nonlinear 1.25e-10 of w_probe's peak).
+pub const DEFAULT_ATOL_PER_THICKNESS: f64 = 5e-11;
 
 /// The relative tolerance of a level when the configuration names none:
 /// 1e-8, except 1e-10 at the nonlinear level. There the Jacobi integral is
@@ -456,6 +468,20 @@ impl Config {
         self.solver.rtol.unwrap_or_else(|| default_rtol(self.level))
     }
 
+    /// The absolute tolerance in force (m on q, m/s on q̇): `solver.atol`,
+    /// or [`DEFAULT_ATOL_PER_THICKNESS`] × plate.h where it is omitted.
+    pub fn atol(&self) -> f64 {
+        self.solver.atol.unwrap_or(DEFAULT_ATOL_PER_THICKNESS * self.plate.h)
+    }
+
+    /// The configuration with its absolute tolerance named: the value
+    /// [`Config::atol`] gives now, kept when plate.h changes afterwards (an
+    /// FMU's parameter has one start value, whatever else a master sets).
+    pub fn with_atol_named(mut self) -> Config {
+        self.solver.atol = Some(self.atol());
+        self
+    }
+
     /// Parse JSON and validate. Unknown fields, wrong types and invalid
     /// values are refused with the field's path in the message.
     pub fn from_json(text: &str) -> Result<Config, ConfigError> {
@@ -636,7 +662,7 @@ impl Config {
         if !(rtol.is_finite() && (1e-14..1.0).contains(&rtol)) {
             return Err(err("solver.rtol", format!("value {rtol} is not allowed: must lie in [1e-14, 1)")));
         }
-        positive("solver.atol", self.solver.atol)?;
+        positive("solver.atol", self.atol())?;
         if matches!(self.solver.method, Method::Magnus | Method::Cexp)
             && !matches!(self.level, Level::Linear | Level::Stiffened | Level::Rigid)
         {
@@ -761,6 +787,25 @@ mod tests {
             assert_eq!(e.rtol(), 1e-6, "{level}");
             assert_eq!(Config::from_json(&e.to_json()).unwrap().rtol(), 1e-6);
         }
+    }
+
+    #[test]
+    fn atol_defaults_to_the_thickness_and_an_explicit_value_wins() {
+        // the paper's plate keeps 1e-12 to the bit
+        assert_eq!(Config::from_json("{}").unwrap().atol(), 1e-12);
+        for h in [0.002, 0.005, 0.08] {
+            let c = Config::from_json(&format!(r#"{{"plate":{{"h":{h}}}}}"#)).unwrap();
+            assert_eq!(c.atol(), 5e-11 * h, "h = {h}");
+            assert!(!c.to_json().contains("atol"), "an omitted atol stays omitted: {}", c.to_json());
+            let e = Config::from_json(&format!(r#"{{"plate":{{"h":{h}}},"solver":{{"atol":3e-9}}}}"#)).unwrap();
+            assert_eq!(e.atol(), 3e-9, "h = {h}");
+            assert_eq!(Config::from_json(&e.to_json()).unwrap().atol(), 3e-9);
+        }
+        // named, the value no longer follows the thickness
+        let mut n = Config::from_json(r#"{"plate":{"h":0.005}}"#).unwrap().with_atol_named();
+        n.plate.h = 0.04;
+        assert_eq!(n.atol(), 2.5e-13);
+        assert!(n.to_json().contains("atol"));
     }
 
     #[test]

@@ -502,7 +502,7 @@ pub fn estimate(cfg: &Config) -> Estimate {
     let method = crate::simulation::resolve_method(
         cfg.solver.method,
         cfg.level,
-        crate::integrators::Tolerances { rtol: cfg.rtol(), atol: cfg.solver.atol },
+        crate::integrators::Tolerances { rtol: cfg.rtol(), atol: cfg.atol() },
     );
     let bound = match method {
         Method::Dop853 => Some(DOP853_STABILITY),

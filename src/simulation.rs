@@ -121,7 +121,7 @@ pub struct Simulation {
 
 impl Simulation {
     pub fn new(plate: Plate) -> Simulation {
-        let tol = Tolerances { rtol: plate.cfg.rtol(), atol: plate.cfg.solver.atol };
+        let tol = Tolerances { rtol: plate.cfg.rtol(), atol: plate.cfg.atol() };
         let nd = plate.nd;
         let j_rotor = (plate.cfg.hub.drive == Drive::Torque).then_some(plate.cfg.hub.j_rotor);
         let dim = 2 * nd + usize::from(j_rotor.is_some());

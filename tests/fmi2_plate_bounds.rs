@@ -209,3 +209,29 @@ fn model_exchange_refuses_states_beyond_the_bounds() {
         assert_eq!(y, [1e-3, 0.0, 0.0, 0.0]);
     }
 }
+
+/// solver.atol defaults to 5e-11 × the packed plate.h (1e-12 on the
+/// paper's plate): modelDescription.xml's start and GetReal say the same,
+/// setting plate.h before initialisation does not move it (a parameter has
+/// one start value), and a value set wins.
+#[test]
+fn the_default_atol_follows_the_packed_thickness_only() {
+    use fmi2_layer::model::VarKind;
+    for (json, want) in [("{}", 1e-12), (r#"{"plate":{"h":0.005}}"#, 2.5e-13), (r#"{"plate":{"h":0.08}}"#, 4e-12)] {
+        let cfg = Config::from_json(json).unwrap();
+        let info = rotating_plate::fmu::plate::variables::model_info(&cfg, &rotating_plate::model::modal_labels(&cfg));
+        let v = info.variables.iter().find(|v| v.name == "solver.atol").unwrap();
+        assert!(matches!(v.kind, VarKind::Real { start: Some(s), .. } if s == want), "{json}: {:?}", v.kind);
+        let p = Plate::new(json, fmi2CoSimulation);
+        p.init();
+        assert_eq!(p.get(vr::SOLVER_ATOL), (fmi2OK, want), "{json}");
+        let p = Plate::new(json, fmi2CoSimulation);
+        assert_eq!(p.set(vr::PLATE_H, 0.04), fmi2OK);
+        p.init();
+        assert_eq!(p.get(vr::PLATE_H), (fmi2OK, 0.04));
+        assert_eq!(p.get(vr::SOLVER_ATOL), (fmi2OK, want), "{json}: moved with plate.h");
+        assert_eq!(p.set(vr::SOLVER_ATOL, 3e-9), fmi2OK);
+        assert_eq!(p.get(vr::SOLVER_ATOL), (fmi2OK, 3e-9));
+        assert_eq!(p.step(0.0, 1e-3), fmi2OK);
+    }
+}

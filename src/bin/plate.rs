@@ -739,7 +739,7 @@ fn simulate(cfg: &Config, scene: &Scene, out_path: &Path, outputs: &str) -> Resu
         n_points,
         rotating_plate::simulation::method_label_of(cfg),
         cfg.rtol(),
-        cfg.solver.atol
+        cfg.atol()
     ));
     Ok(())
 }

@@ -137,6 +137,9 @@ impl PlateFmu {
     /// A model for a configuration (the FMU reads it from resources/).
     pub fn from_config(cfg: Config) -> Result<PlateFmu, ModelError> {
         cfg.validate()?;
+        // solver.atol's start value is the default of the configuration's
+        // plate.h; setting plate.h later does not move it
+        let cfg = cfg.with_atol_named();
         let labels = crate::model::modal_labels(&cfg);
         let table = variables::table(&cfg, &labels);
         let cfg_rtol_named = cfg.solver.rtol.is_some();
@@ -397,7 +400,7 @@ impl PlateFmu {
             self.sim = None;
         } else if let Some(sim) = self.sim.as_mut() {
             sim.plate.set_damping(self.cfg.damping.alpha, self.cfg.damping.beta);
-            sim.set_tolerances(Tolerances { rtol: self.cfg.rtol(), atol: self.cfg.solver.atol });
+            sim.set_tolerances(Tolerances { rtol: self.cfg.rtol(), atol: self.cfg.atol() });
         }
         self.outputs = None;
         Ok(())

@@ -85,6 +85,8 @@ algebraic loop.</li>
 
 /// Write the FMU archive for a configuration to `out`.
 pub fn pack_fmu(cfg: &Config, out: &Path) -> Result<(), PackError> {
+    // the resources name the atol in force, as modelDescription.xml's start does
+    let cfg = &cfg.clone().with_atol_named();
     let info = packed_info(cfg)?;
     crate::fmu::pack_archive(
         out,

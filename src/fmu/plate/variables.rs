@@ -349,7 +349,8 @@ fn modal_description(labels: &[String], level: Level, i: usize) -> String {
 /// The GUID of a configuration: a hash of its canonical text and the crate
 /// version (any change of either changes it).
 pub fn guid(cfg: &Config) -> String {
-    crate::fmu::guid_of(&format!("rotating-plate {} {}", env!("CARGO_PKG_VERSION"), cfg.canonical()))
+    let named = cfg.clone().with_atol_named();
+    crate::fmu::guid_of(&format!("rotating-plate {} {}", env!("CARGO_PKG_VERSION"), named.canonical()))
 }
 
 /// Everything modelDescription.xml says about the plate FMU for a
@@ -526,15 +527,18 @@ pub fn table(cfg: &Config, labels: &[String]) -> VariableTable<PlateFmu> {
         0,
         Access::Real(|m, _| Ok(m.cfg.rtol()), Some(|m, _, v| m.set_rtol(v))),
     );
-    config_real!(
-        tb,
-        c,
-        "solver.atol",
-        vr::SOLVER_ATOL,
-        Tunable,
-        "1",
-        "absolute tolerance of the internal integrator (on q in m and qd in m/s)",
-        solver.atol
+    tb.push(
+        real(
+            "solver.atol",
+            vr::SOLVER_ATOL,
+            Parameter,
+            Tunable,
+            Some(c.atol()),
+            "1",
+            "absolute tolerance of the internal integrator (on q in m and qd in m/s); start: the configuration's, 5e-11 times its plate.h where it names none",
+        ),
+        0,
+        Access::Real(|m, _| Ok(m.cfg.atol()), Some(|m, _, v| m.change(|c| c.solver.atol = Some(v)))),
     );
     for i in 0..nd {
         let d = modal_description(labels, c.level, i);
