@@ -121,7 +121,7 @@ def render(out: Path, header: str, results: list, elapsed: float) -> int:
          header.replace("\n", " "), "",
          "Errors: max over the output grid of |x − x_ref| / max |x_ref| for the probe deflection w_probe and the hub "
          "torque tau_hub, against the reference model named per scene (the configuration's solver tolerances: each level's default rtol, "
-         "1e-8 and 1e-10 at level nonlinear, atol 1e-12). "
+         "1e-8 and 1e-10 at level nonlinear, and the default atol, 5e-11 × plate.h: 1e-12 m on the paper's plate). "
          "Cost: integration wall time per simulated second (assembly excluded). The rigid level has no deflection "
          "(its w error is 1 by definition).", ""]
     for d in results:
