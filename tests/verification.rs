@@ -394,6 +394,31 @@ fn exprk_steps_over_the_in_plane_modes() {
     assert!(4 * s_ex < s_dp, "exprk {s_ex} steps, DOP853 {s_dp}");
 }
 
+/// Rayleigh damping at the level full (β = 1e-6 s: ζ = βω/2 from 0.013 to
+/// 0.036 on the in-plane modes, 2.6e4 … 7.1e4 rad/s, 7.7e-4 on the
+/// transverse one), 1 × 1 + 2 × 2 per field from the given membrane: exprk applies it
+/// with the oscillators, so the damped stiff modes do not hold its step (at
+/// rtol 1e-4 fewer than 1.3× its undamped steps over 0.1 s of the spin-up)
+/// and it follows DOP853 at rtol 1e-12 to 1e-5 of the deflection.
+#[test]
+fn exprk_applies_rayleigh_damping_with_the_oscillators() {
+    let run = |method: &str, rtol: f64, beta: f64| {
+        let json = format!(
+            r#"{{"level":"full","modes":{{"transverse":[1,1],"inplane":[2,2]}},"damping":{{"beta":{beta}}},"solver":{{"method":"{method}","rtol":{rtol}}}}}"#
+        );
+        full_spinup(&json, 9, 0.1)
+    };
+    let (w_ref, _) = run("dop853", 1e-12, 1e-6);
+    let (w_ex, s_ex) = run("exprk", 1e-4, 1e-6);
+    let (_, s_undamped) = run("exprk", 1e-4, 0.0);
+    let scale = w_ref.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let dev = w_ex.iter().zip(&w_ref).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / scale;
+    eprintln!("damped exprk: deviation {dev:e}, {s_ex} steps; undamped {s_undamped} steps");
+    assert_eq!(w_ex.len(), 100);
+    assert!(dev < 1e-5, "exprk deviates {dev:e}");
+    assert!((s_ex as f64) < 1.3 * s_undamped as f64, "exprk {s_ex} steps damped, {s_undamped} undamped");
+}
+
 /// One transverse mode with the 10×10 in-plane basis per field, released
 /// with the membrane out of its balance (the default `initial.membrane`),
 /// the first 20 ms of the spin-up: the membrane rings, and exprk resolves

@@ -7,17 +7,25 @@
 //! transverse motion.
 //!
 //! **Split.** In the modes of (K, M) (computed once: ΦᵀMΦ = I,
-//! ΦᵀKΦ = diag(ω²), q = Φη) the system is a set of undamped oscillators
-//! driven by the remainder, `η̈_i + ω_i² η_i = g_i`, `g = Φᵀ F`,
-//! F = M q̈ + K q ([`OdeSystem::second_order_force`], computed without the
-//! stiffness): the hub's centrifugal, Euler and Coriolis terms, the von
-//! Kármán forces, damping. The oscillators are propagated exactly, so the
-//! step is not bounded by the stiff periods; only g is approximated.
+//! ΦᵀKΦ = diag(ω²), q = Φη) the system is a set of oscillators driven by
+//! the remainder, `η̈_i + c_i η̇_i + ω_i² η_i = g_i`, `g = Φᵀ F`,
+//! F = M q̈ + D q̇ + K q ([`OdeSystem::second_order_force`], computed
+//! without the stiffness and the damping): the hub's centrifugal, Euler and
+//! Coriolis terms, the von Kármán forces. D = α M + β K is the system's
+//! Rayleigh damping ([`OdeSystem::second_order_damping`], read at every
+//! call: it is tunable), diagonal in the modes, c_i = α + β ω_i² (1/s,
+//! = 2ζ_i ω_i). The oscillators are propagated exactly with their damping,
+//! so the step is bounded neither by the stiff periods nor by the stiff
+//! modes' damping (β ω² = 1.3e5 1/s on the paper plate's fastest in-plane
+//! mode at β = 1e-6 s); only g is approximated.
 //!
 //! **φ-functions of an oscillator.** For z = (η_i, η̇_i) the linear part is
-//! `Z = h [[0, 1], [−ω², 0]]` with Z² = −θ² I, θ = ωh, so every function
-//! of it is `f(Z) = α I + β Z` with `α = Re f(iθ)`, `β = Im f(iθ)/θ`
-//! (`β = f′(0)` at θ = 0). The φ_k(iθ) come from φ_5's series and
+//! `Z = h [[0, 1], [−ω², −c]]`, so every function of it is
+//! `f(Z) = α I + β Z`. Undamped, Z² = −θ² I, θ = ωh, and `α = Re f(iθ)`,
+//! `β = Im f(iθ)/θ` (`β = f′(0)` at θ = 0). Damped, with Z's roots λ
+//! (a pair μ ± iν, two real roots, or a double root within 1e-5 of each
+//! other), β is the divided difference of f over the roots (Im f(λ)/ν for
+//! a pair, f′ at a double root) and α = f(λ) − βλ. The φ_k(iθ) come from φ_5's series and
 //! φ_k = 1/k! + z φ_{k+1} for θ < 1, else from φ_0 = e^{iθ} and
 //! φ_{k+1} = (φ_k − 1/k!)/z. A step length's
 //! coefficients cost O(n); step lengths are quantized (16 per octave,
@@ -212,6 +220,119 @@ fn phis(theta: f64) -> [Complex<f64>; 6] {
         }
     }
     p
+}
+
+/// φ_0..φ_5 at a complex z: for |z| < 1 from φ_5's series and
+/// φ_k = 1/k! + z φ_{k+1}, else from φ_0 = e^z and φ_{k+1} = (φ_k − 1/k!)/z
+/// (as [`phis`], off the imaginary axis).
+fn phis_at(z: Complex<f64>) -> [Complex<f64>; 6] {
+    let mut p = [Complex::new(0.0, 0.0); 6];
+    if z.norm() < 1.0 {
+        let mut term = Complex::new(1.0 / factorial(5), 0.0);
+        let mut s = term;
+        for j in 1..20 {
+            term = term * z / (j + 5) as f64;
+            s += term;
+        }
+        p[5] = s;
+        for k in (0..5).rev() {
+            p[k] = z * p[k + 1] + 1.0 / factorial(k);
+        }
+    } else {
+        p[0] = z.exp();
+        for k in 0..5 {
+            p[k + 1] = (p[k] - 1.0 / factorial(k)) / z;
+        }
+    }
+    p
+}
+
+/// φ_0′..φ_5′ at a real z: for |z| < 1 from the series
+/// φ_k′(z) = Σ_j (j + 1) z^j / (j + 1 + k)!, else from φ_0′ = e^z and
+/// z φ_k′ = φ_{k−1} − k φ_k.
+fn phi_slopes_at(z: f64) -> [f64; 6] {
+    let mut d = [0.0; 6];
+    if z.abs() < 1.0 {
+        for (k, dk) in d.iter_mut().enumerate() {
+            let (mut zj, mut s) = (1.0, 0.0);
+            for j in 0..20 {
+                s += (j + 1) as f64 * zj / factorial(j + 1 + k);
+                zj *= z;
+            }
+            *dk = s;
+        }
+    } else {
+        let p = phis_at(Complex::new(z, 0.0));
+        d[0] = p[0].re;
+        for k in 1..6 {
+            d[k] = (p[k - 1].re - k as f64 * p[k].re) / z;
+        }
+    }
+    d
+}
+
+/// The eigenvalues of Z = h [[0, 1], [−ω², −c]] for θ = ωh and γ = ch
+/// (a damped oscillator): a pair μ ± iν, two real roots, or one double
+/// root where they lie within 1e-5 of each other (relative).
+#[derive(Clone, Copy)]
+enum Roots {
+    Pair(f64, f64),
+    Real(f64, f64),
+    Double(f64),
+}
+
+fn roots(theta: f64, gamma: f64) -> Roots {
+    let mu = -0.5 * gamma;
+    let disc = mu * mu - theta * theta;
+    let sep = disc.abs().sqrt();
+    if sep <= 1e-5 * (mu.abs() + sep) {
+        Roots::Double(mu)
+    } else if disc < 0.0 {
+        Roots::Pair(mu, sep)
+    } else {
+        Roots::Real(mu + sep, mu - sep)
+    }
+}
+
+/// (α, β) with f(Z) = α I + β Z for Z of [`roots`] and f(z) = Σ a_t φ_k(c_t z)
+/// over `terms`: from f at the roots (β their divided difference), or f
+/// and f′ at a double root.
+fn damped_function(r: Roots, terms: &[(f64, usize, f64)]) -> [f64; 2] {
+    let at = |z: Complex<f64>| {
+        let (p1, ph) = (phis_at(z), phis_at(0.5 * z));
+        terms.iter().fold(Complex::new(0.0, 0.0), |v, &(a, k, c)| v + if c == 1.0 { p1[k] } else { ph[k] } * a)
+    };
+    match r {
+        Roots::Pair(mu, nu) => {
+            let v = at(Complex::new(mu, nu));
+            let b = v.im / nu;
+            [v.re - b * mu, b]
+        }
+        Roots::Real(l1, l2) => {
+            let (v1, v2) = (at(Complex::new(l1, 0.0)).re, at(Complex::new(l2, 0.0)).re);
+            let b = (v1 - v2) / (l1 - l2);
+            [v1 - b * l1, b]
+        }
+        Roots::Double(mu) => {
+            let v = at(Complex::new(mu, 0.0)).re;
+            let (d1, dh) = (phi_slopes_at(mu), phi_slopes_at(0.5 * mu));
+            let b = terms.iter().map(|&(a, k, c)| a * c * if c == 1.0 { d1[k] } else { dh[k] }).sum::<f64>();
+            [v - b * mu, b]
+        }
+    }
+}
+
+/// (α, β) of every function in [`FUNCTIONS`] for one oscillator of θ = ωh
+/// and damping γ = ch (2ζω = c): f(Z) = α I + β Z; the undamped ones by
+/// [`coefficients`].
+fn damped_coefficients(theta: f64, gamma: f64, out: &mut [[f64; 2]; NF]) {
+    if gamma == 0.0 {
+        return coefficients(theta, out);
+    }
+    let r = roots(theta, gamma);
+    for (f, o) in FUNCTIONS.iter().zip(out.iter_mut()) {
+        *o = damped_function(r, f);
+    }
 }
 
 /// (α, β) of every function in [`FUNCTIONS`] for one oscillator of
@@ -414,6 +535,10 @@ pub struct ExpRk {
     loaded: bool,
     modal: Modal,
     omega2: Vec<f64>,
+    /// The system's Rayleigh damping (α, β) and each mode's c = α + β ω²
+    /// (1/s, = 2ζω): applied exactly with the oscillators.
+    rayleigh: (f64, f64),
+    damp: Vec<f64>,
     /// Scratch of the products with Φ.
     tmp: Vec<f64>,
     /// The longest step: ωh ≤ [`THETA_RESOLVED`] for every resolved mode
@@ -479,6 +604,8 @@ impl ExpRk {
             tmp: Vec::new(),
             h_cap: f64::INFINITY,
             omega2: Vec::new(),
+            rayleigh: (0.0, 0.0),
+            damp: vec![0.0; n],
             coef: CoefCache::new(n),
             x: z(),
             v: z(),
@@ -535,10 +662,26 @@ impl ExpRk {
         self.h_cap = if w_res > 0.0 { quantized(THETA_RESOLVED / w_res) } else { f64::INFINITY };
         self.omega2 = modal.omega.iter().map(|w| w * w).collect();
         self.modal = modal;
+        self.rayleigh = (f64::NAN, f64::NAN);
+        self.sync_damping(sys);
         self.tmp = vec![0.0; 2 * len];
         self.loaded = true;
         self.coef.clear();
         Ok(())
+    }
+
+    /// Take the system's Rayleigh damping if it changed (a tunable
+    /// parameter): each mode's c = α + β ω², the coefficients dropped.
+    fn sync_damping(&mut self, sys: &dyn OdeSystem) {
+        let r = sys.second_order_damping();
+        if r == self.rayleigh {
+            return;
+        }
+        self.rayleigh = r;
+        for (c, w2) in self.damp.iter_mut().zip(&self.omega2) {
+            *c = r.0 + r.1 * w2;
+        }
+        self.coef.clear();
     }
 
     /// The coefficients of step length h current in `coef`: kept, else
@@ -547,8 +690,8 @@ impl ExpRk {
         let Some(slot) = self.coef.select(h) else {
             return Ok(());
         };
-        for (w, c) in self.modal.omega.iter().zip(slot.iter_mut()) {
-            coefficients(w * h, c);
+        for ((w, d), c) in self.modal.omega.iter().zip(&self.damp).zip(slot.iter_mut()) {
+            damped_coefficients(w * h, d * h, c);
         }
         if !slot.iter().flatten().flatten().all(|v| v.is_finite()) {
             self.coef.clear();
@@ -593,25 +736,25 @@ impl ExpRk {
         let t = self.state.t;
         let tm = t + 0.5 * h;
         let h2 = h * h;
-        let (c, w2) = (self.coef.current(), &self.omega2);
-        // f(Z) z = α z + β h (v, −ω² x)
+        let (c, w2, cd) = (self.coef.current(), &self.omega2, &self.damp);
+        // f(Z) z = α z + β h (v, −ω² x − c v)
         let apply = |j: usize, x: &[f64], v: &[f64], ox: &mut [f64], ov: &mut [f64]| {
             for i in 0..n {
                 let [a, b] = c[i][j];
                 ox[i] = a * x[i] + b * h * v[i];
-                ov[i] = a * v[i] - b * h * w2[i] * x[i];
+                ov[i] = a * v[i] - b * h * w2[i] * x[i] - b * h * cd[i] * v[i];
             }
         };
         apply(E1, &self.x, &self.v, &mut self.ex, &mut self.ev);
         apply(E2, &self.x, &self.v, &mut self.hx, &mut self.hv);
-        // base + h Σ f_j(Z) [0; G]: x += h² β G, v += h α G
+        // base + h Σ f_j(Z) [0; G]: x += h² β G, v += h (α − β h c) G
         let force = |base: (&[f64], &[f64]), terms: &[(usize, &[f64])], ox: &mut [f64], ov: &mut [f64]| {
             for i in 0..n {
                 let (mut xi, mut vi) = (base.0[i], base.1[i]);
                 for &(j, gj) in terms {
                     let [a, b] = c[i][j];
                     xi += h2 * b * gj[i];
-                    vi += h * a * gj[i];
+                    vi += h * (a - b * h * cd[i]) * gj[i];
                 }
                 ox[i] = xi;
                 ov[i] = vi;
@@ -639,7 +782,7 @@ impl ExpRk {
             let delta = h / DQ_RATIO;
             for i in 0..n {
                 self.ux[i] = self.x[i] + delta * self.v[i];
-                self.uv[i] = self.v[i] + delta * (self.g[0][i] - self.omega2[i] * self.x[i]);
+                self.uv[i] = self.v[i] + delta * (self.g[0][i] - self.omega2[i] * self.x[i] - self.damp[i] * self.v[i]);
             }
             rem!(t + delta, &self.ux, &self.uv, GD);
             let (g1, rest) = self.g.split_at_mut(1);
@@ -730,7 +873,7 @@ impl ExpRk {
                 };
                 let [a, b] = c[i][part];
                 self.ux[i] = h2 * b * s;
-                self.uv[i] = h * a * s;
+                self.uv[i] = h * (a - b * h * self.damp[i]) * s;
             }
             let (eq, eqd) = self.err.split_at_mut(n);
             self.modal.to_physical2(eq, eqd, &self.ux, &self.uv, &mut self.tmp);
@@ -801,22 +944,27 @@ impl ExpRk {
         let th = (t - self.dense.t0) / self.dense.h;
         let tau = th * self.dense.h;
         for i in 0..self.n {
-            let w = self.modal.omega[i];
+            let (w, cd) = (self.modal.omega[i], self.damp[i]);
             let p = phis(w * tau);
-            // f(τL) = α + β τL for φ_k: α = Re, β = Im/(ωτ)
+            let r = roots(w * tau, cd * tau);
+            // f(τL) = α + β τL for φ_k: undamped α = Re, β = Im/(ωτ)
             let ab = |k: usize| {
+                if cd != 0.0 {
+                    let [a, b] = damped_function(r, &[(1.0, k, 1.0)]);
+                    return (a, b);
+                }
                 let v = p[k];
                 let b = if w * tau > 0.0 { v.im / (w * tau) } else { 1.0 / factorial(k + 1) };
                 (v.re, b)
             };
             let (a, b) = ab(0);
             let mut xi = a * x0[i] + b * tau * v0[i];
-            let mut vi = a * v0[i] - b * tau * self.omega2[i] * x0[i];
+            let mut vi = a * v0[i] - b * tau * self.omega2[i] * x0[i] - b * tau * cd * v0[i];
             for k in 0..4 {
                 let s = tau * factorial(k) * th.powi(k as i32) * self.cubic[k][i];
                 let (a, b) = ab(k + 1);
                 xi += s * b * tau;
-                vi += s * a;
+                vi += s * (a - b * tau * cd);
             }
             wx[i] = xi;
             wv[i] = vi;
@@ -834,6 +982,7 @@ impl ExpRk {
         mut obs: Observer<'_>,
     ) -> Result<(), IntegrationError> {
         self.load(sys)?;
+        self.sync_damping(sys);
         // the inputs may have changed since the last call: G1 afresh, no
         // history of the remainder
         self.start(sys)?;
@@ -986,6 +1135,9 @@ mod tests {
         /// f_2 = c2 q1² (N): with c2 = −K_22/4 the stiff coordinate's
         /// quasi-static value is −¼ q1².
         c2: f64,
+        /// Rayleigh damping (α, β): in the rhs, left out of the remainder
+        /// ([`OdeSystem::second_order_damping`]).
+        rayleigh: (f64, f64),
     }
 
     impl StiffPair {
@@ -996,6 +1148,7 @@ mod tests {
                 step_over: true,
                 rings: false,
                 c2: -5e5,
+                rayleigh: (0.0, 0.0),
             }
         }
 
@@ -1019,8 +1172,9 @@ mod tests {
             self.force(t, y, &mut f);
             d[0] = y[2];
             d[1] = y[3];
-            d[2] = f[0] - y[0];
-            d[3] = (f[1] - self.k[(1, 1)] * y[1]) / 2.0;
+            let (a, b) = self.rayleigh;
+            d[2] = f[0] - y[0] - (a + b) * y[2];
+            d[3] = (f[1] - self.k[(1, 1)] * y[1] - (2.0 * a + b * self.k[(1, 1)]) * y[3]) / 2.0;
         }
         fn second_order(&self) -> Option<(&DMatrix<f64>, &DMatrix<f64>)> {
             Some((&self.m, &self.k))
@@ -1033,6 +1187,9 @@ mod tests {
         }
         fn stepped_over_may_ring(&self) -> bool {
             self.rings
+        }
+        fn second_order_damping(&self) -> (f64, f64) {
+            self.rayleigh
         }
     }
 
@@ -1064,6 +1221,64 @@ mod tests {
         assert!(rel_err(&y, &yref) < 1e-6, "{y:?} vs {yref:?}");
         assert_eq!(ex.frequencies().len(), 2);
         assert!((ex.frequencies()[0] - 1.0).abs() < 1e-12 && (ex.frequencies()[1] - 1000.0).abs() < 1e-9);
+    }
+
+    /// Rayleigh damping applied with the oscillators: light (ζ = 0.005 on
+    /// the 1000 rad/s mode, α on the slow one too), critical (a double
+    /// root), overdamped (ζ = 1.5); each agrees with DOP853 on the damped
+    /// right-hand side.
+    #[test]
+    fn rayleigh_damping_is_exact_in_every_regime() {
+        let t_end = 10.0;
+        for rayleigh in [(0.1, 1e-5), (0.0, 2e-3), (0.0, 3e-3)] {
+            let go = |it: &mut dyn Integrator| {
+                it.reset(0.0, &Y0);
+                it.advance(&mut StiffPair { rayleigh, ..StiffPair::new() }, t_end, 10_000_000).unwrap();
+                it.y().to_vec()
+            };
+            let yref = go(&mut Dop853::new(4, Tolerances { rtol: 1e-13, atol: 1e-16 }));
+            let y = go(&mut ExpRk::new(4, Tolerances { rtol: 1e-8, atol: 1e-12 }));
+            assert!(rel_err(&y, &yref) < 1e-6, "{rayleigh:?}: {y:?} vs {yref:?}");
+        }
+    }
+
+    /// A stiff mode's damping does not bound the step: with the 1e5 rad/s
+    /// mode damped at c = β ω² = 1e6 1/s (ζ = 5; explicit, it would hold
+    /// any step below ~3e-6 s), exprk takes the steps of the undamped pair
+    /// or fewer and follows DOP853.
+    #[test]
+    fn stiff_damping_does_not_bound_the_step() {
+        let tol = Tolerances { rtol: 1e-8, atol: 1e-12 };
+        let t_end = 1.0;
+        let go = |it: &mut dyn Integrator, rayleigh: (f64, f64)| {
+            it.reset(0.0, &Y0);
+            it.advance(&mut StiffPair { rayleigh, ..StiffPair::with_stiff_frequency(1e5) }, t_end, 100_000_000)
+                .unwrap();
+            (it.y().to_vec(), it.stats().steps_accepted)
+        };
+        let (_, undamped) = go(&mut ExpRk::new(4, tol), (0.0, 0.0));
+        let (y, damped) = go(&mut ExpRk::new(4, tol), (0.0, 1e-4));
+        let (yref, _) = go(&mut Dop853::new(4, Tolerances { rtol: 1e-12, atol: 1e-16 }), (0.0, 1e-4));
+        assert!(damped <= undamped, "{damped} steps damped, {undamped} undamped");
+        assert!(rel_err(&y, &yref) < 1e-6, "{y:?} vs {yref:?}");
+    }
+
+    /// Damping that changes between calls (a tunable parameter) reaches the
+    /// coefficients: a run that switches it on halfway ends where DOP853
+    /// does.
+    #[test]
+    fn damping_set_between_calls_is_taken() {
+        let go = |it: &mut dyn Integrator| {
+            it.reset(0.0, &Y0);
+            let mut sys = StiffPair::new();
+            it.advance(&mut sys, 5.0, 10_000_000).unwrap();
+            sys.rayleigh = (0.2, 1e-5);
+            it.advance(&mut sys, 10.0, 10_000_000).unwrap();
+            it.y().to_vec()
+        };
+        let yref = go(&mut Dop853::new(4, Tolerances { rtol: 1e-13, atol: 1e-16 }));
+        let y = go(&mut ExpRk::new(4, Tolerances { rtol: 1e-8, atol: 1e-12 }));
+        assert!(rel_err(&y, &yref) < 1e-6, "{y:?} vs {yref:?}");
     }
 
     /// A mode not stepped over is resolved: ωh ≤ 1 for a 1e5 rad/s mode

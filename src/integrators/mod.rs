@@ -83,9 +83,17 @@ pub trait OdeSystem {
         None
     }
     /// For [`OdeSystem::second_order`] systems: the remainder
-    /// `F(t, q, q̇) = M q̈ + K q` at (t, y) into `f` (n entries). Default:
-    /// nothing written.
+    /// `F(t, q, q̇) = M q̈ + K q + D q̇` at (t, y) into `f` (n entries), D the
+    /// [`OdeSystem::second_order_damping`]. Default: nothing written.
     fn second_order_force(&mut self, _t: f64, _y: &[f64], _f: &mut [f64]) {}
+    /// For [`OdeSystem::second_order`] systems: Rayleigh damping (α in 1/s,
+    /// β in s) that [`OdeSystem::second_order_force`] leaves out, D = α M +
+    /// β K with the M and K of `second_order`, for the integrator to apply
+    /// exactly (it is diagonal in the modes of (K, M): 2ζ_i ω_i = α + β ω_i²).
+    /// It may change between calls (a tunable parameter). Default: none.
+    fn second_order_damping(&self) -> (f64, f64) {
+        (0.0, 0.0)
+    }
     /// For [`OdeSystem::second_order`] systems: whether the modes of
     /// coordinate i may be stepped over (stiff, and driven only by slower
     /// motion: the plate's in-plane coordinates at the level full). The

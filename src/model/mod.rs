@@ -453,6 +453,11 @@ impl Plate {
         }
     }
 
+    /// The Rayleigh coefficients in force (α in 1/s, β in s).
+    pub fn damping(&self) -> (f64, f64) {
+        (self.cfg.damping.alpha, self.cfg.damping.beta)
+    }
+
     /// Heap bytes of every matrix and vector the model holds (the assembly's
     /// included; labels and the configuration excluded): what
     /// [`cost::Estimate::retained_bytes`] estimates.
@@ -734,11 +739,12 @@ impl Plate {
         }
     }
 
-    /// The remainder F = M q̈ + K q of the second-order form
-    /// M q̈ + K q = F ([`Plate::second_order`]) at (q, q̇) for hub rates
-    /// (ω, ω̇), into the first nd entries of `out` (N, generalized): every
-    /// force but the stiffness K q, which is not computed (at the level full
-    /// through the pair operators: neither K_b q3 nor K_mm q_m). No heap
+    /// The remainder F = M q̈ + K q + D q̇ of the second-order form
+    /// M q̈ + D q̇ + K q = F ([`Plate::second_order`], D the Rayleigh damping
+    /// α M + β K of [`Plate::damping`]) at (q, q̇) for hub rates (ω, ω̇), into
+    /// the first nd entries of `out` (N, generalized): every force but the
+    /// stiffness K q, which is not computed (at the level full through the
+    /// pair operators: neither K_b q3 nor K_mm q_m), and the damping. No heap
     /// allocation.
     pub fn remainder_force(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, s: &mut Scratch, out: &mut [f64]) {
         let nd = self.nd;
@@ -753,6 +759,9 @@ impl Plate {
             let mut o = DVectorViewMut::from_slice(&mut out[..nd], nd);
             o.gemv(1.0, &self.md, &DVectorView::from_slice(&qdd[..nd], nd), 0.0);
             self.kd.gemv(&mut out[..nd], 1.0, &q[..nd], 1.0);
+            if self.has_damping {
+                self.damp.gemv(&mut out[..nd], 1.0, &qd[..nd], 1.0);
+            }
             s.qdd = qdd;
             return;
         }
@@ -762,7 +771,7 @@ impl Plate {
 
     /// The generalized force M q̈ of the levels that are not linear into
     /// s.force (q, q̇ of length nd); without the stiffness −K q
-    /// ([`Plate::second_order`]'s K) unless `with_k`.
+    /// ([`Plate::second_order`]'s K) and the damping −D q̇ unless `with_k`.
     fn generalized_force(&self, q: &[f64], qd: &[f64], omega: f64, omega_dot: f64, s: &mut Scratch, with_k: bool) {
         let nd = self.nd;
         let n3 = self.asm.n3;
@@ -788,7 +797,7 @@ impl Plate {
         if omega != 0.0 {
             self.gd.gemv(f.as_mut_slice(), -2.0 * omega, qd, 1.0);
         }
-        if self.has_damping {
+        if self.has_damping && with_k {
             self.damp.gemv(f.as_mut_slice(), -1.0, qd, 1.0);
         }
         match self.level {

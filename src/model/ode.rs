@@ -73,6 +73,9 @@ impl OdeSystem for PlateSystem<'_> {
     fn stepped_over_may_ring(&self) -> bool {
         true
     }
+    fn second_order_damping(&self) -> (f64, f64) {
+        self.plate.damping()
+    }
     fn second_order_force(&mut self, t: f64, y: &[f64], f: &mut [f64]) {
         let nd = self.plate.nd;
         let (omega, omega_dot) = (self.hub)(t);
