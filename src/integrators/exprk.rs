@@ -195,39 +195,18 @@ fn next_length(current: f64, proposal: f64) -> f64 {
     }
 }
 
-/// φ_0..φ_5 at z = iθ (θ ≥ 0): for θ < 1 φ_5 from its series and the
-/// others by φ_k = 1/k! + z φ_{k+1} (no cancellation), else from
-/// φ_0 = e^{iθ} and φ_{k+1} = (φ_k − 1/k!)/z.
+/// φ_0..φ_5 at z = iθ (θ ≥ 0), by [`phis_at`].
 fn phis(theta: f64) -> [Complex<f64>; 6] {
-    let z = Complex::new(0.0, theta);
-    let mut p = [Complex::new(0.0, 0.0); 6];
-    if theta < 1.0 {
-        // Σ_j z^j / (j + 5)!, 20 terms: the tail is below 1e-24
-        let mut term = Complex::new(1.0 / factorial(5), 0.0);
-        let mut s = term;
-        for j in 1..20 {
-            term = term * z / (j + 5) as f64;
-            s += term;
-        }
-        p[5] = s;
-        for k in (0..5).rev() {
-            p[k] = z * p[k + 1] + 1.0 / factorial(k);
-        }
-    } else {
-        p[0] = Complex::new(theta.cos(), theta.sin());
-        for k in 0..5 {
-            p[k + 1] = (p[k] - 1.0 / factorial(k)) / z;
-        }
-    }
-    p
+    phis_at(Complex::new(0.0, theta))
 }
 
-/// φ_0..φ_5 at a complex z: for |z| < 1 from φ_5's series and
-/// φ_k = 1/k! + z φ_{k+1}, else from φ_0 = e^z and φ_{k+1} = (φ_k − 1/k!)/z
-/// (as [`phis`], off the imaginary axis).
+/// φ_0..φ_5 at a complex z: for |z| < 1 φ_5 from its series and the
+/// others by φ_k = 1/k! + z φ_{k+1} (no cancellation), else from
+/// φ_0 = e^z and φ_{k+1} = (φ_k − 1/k!)/z.
 fn phis_at(z: Complex<f64>) -> [Complex<f64>; 6] {
     let mut p = [Complex::new(0.0, 0.0); 6];
     if z.norm() < 1.0 {
+        // Σ_j z^j / (j + 5)!, 20 terms: the tail is below 1e-24
         let mut term = Complex::new(1.0 / factorial(5), 0.0);
         let mut s = term;
         for j in 1..20 {
@@ -1231,15 +1210,21 @@ mod tests {
     fn rayleigh_damping_is_exact_in_every_regime() {
         let t_end = 10.0;
         for rayleigh in [(0.1, 1e-5), (0.0, 2e-3), (0.0, 3e-3)] {
-            let go = |it: &mut dyn Integrator| {
+            let e = against_dop853(&|it| {
                 it.reset(0.0, &Y0);
                 it.advance(&mut StiffPair { rayleigh, ..StiffPair::new() }, t_end, 10_000_000).unwrap();
-                it.y().to_vec()
-            };
-            let yref = go(&mut Dop853::new(4, Tolerances { rtol: 1e-13, atol: 1e-16 }));
-            let y = go(&mut ExpRk::new(4, Tolerances { rtol: 1e-8, atol: 1e-12 }));
-            assert!(rel_err(&y, &yref) < 1e-6, "{rayleigh:?}: {y:?} vs {yref:?}");
+            });
+            assert!(e < 1e-6, "{rayleigh:?}: {e:e}");
         }
+    }
+
+    /// rel_err of exprk at rtol 1e-8 against DOP853 at 1e-13, each run by `go`.
+    fn against_dop853(go: &dyn Fn(&mut dyn Integrator)) -> f64 {
+        let mut dp = Dop853::new(4, Tolerances { rtol: 1e-13, atol: 1e-16 });
+        let mut ex = ExpRk::new(4, Tolerances { rtol: 1e-8, atol: 1e-12 });
+        go(&mut dp);
+        go(&mut ex);
+        rel_err(ex.y(), dp.y())
     }
 
     /// A stiff mode's damping does not bound the step: with the 1e5 rad/s
@@ -1268,17 +1253,14 @@ mod tests {
     /// does.
     #[test]
     fn damping_set_between_calls_is_taken() {
-        let go = |it: &mut dyn Integrator| {
+        let e = against_dop853(&|it| {
             it.reset(0.0, &Y0);
             let mut sys = StiffPair::new();
             it.advance(&mut sys, 5.0, 10_000_000).unwrap();
             sys.rayleigh = (0.2, 1e-5);
             it.advance(&mut sys, 10.0, 10_000_000).unwrap();
-            it.y().to_vec()
-        };
-        let yref = go(&mut Dop853::new(4, Tolerances { rtol: 1e-13, atol: 1e-16 }));
-        let y = go(&mut ExpRk::new(4, Tolerances { rtol: 1e-8, atol: 1e-12 }));
-        assert!(rel_err(&y, &yref) < 1e-6, "{y:?} vs {yref:?}");
+        });
+        assert!(e < 1e-6, "{e:e}");
     }
 
     /// A mode not stepped over is resolved: ωh ≤ 1 for a 1e5 rad/s mode
