@@ -25,12 +25,12 @@
 //! `β = Im f(iθ)/θ` (`β = f′(0)` at θ = 0). Damped, with Z's roots λ
 //! (a pair μ ± iν, two real roots, or a double root within 1e-5 of each
 //! other), β is the divided difference of f over the roots (Im f(λ)/ν for
-//! a pair, f′ at a double root) and α = f(λ) − βλ. The φ_k(iθ) come from φ_5's series and
-//! φ_k = 1/k! + z φ_{k+1} for θ < 1, else from φ_0 = e^{iθ} and
-//! φ_{k+1} = (φ_k − 1/k!)/z. A step length's
-//! coefficients cost O(n); step lengths are quantized (16 per octave,
-//! lengthened only by 25 % or more) and the coefficients of the last 16
-//! kept, so a run of steps shares them.
+//! a pair, f′ at a double root) and α = f(λ) − βλ (these α, β are not the
+//! Rayleigh coefficients). The φ_k(z) come from φ_5's series and
+//! φ_k = 1/k! + z φ_{k+1} for |z| < 1, else from φ_0 = e^z and
+//! φ_{k+1} = (φ_k − 1/k!)/z. A step length's coefficients cost O(n); step
+//! lengths are quantized (16 per octave, lengthened only by 25 % or more)
+//! and the coefficients of the last 16 kept, so a run of steps shares them.
 //!
 //! **Method.** The five-stage exponential Runge–Kutta method of stiff
 //! order four of Hochbruck & Ostermann (SIAM J. Numer. Anal. 43, 2005,
