@@ -273,44 +273,55 @@ fn roots(theta: f64, gamma: f64) -> Roots {
     }
 }
 
-/// (α, β) with f(Z) = α I + β Z for Z of [`roots`] and f(z) = Σ a_t φ_k(c_t z)
-/// over `terms`: from f at the roots (β their divided difference), or f
-/// and f′ at a double root.
-fn damped_function(r: Roots, terms: &[(f64, usize, f64)]) -> [f64; 2] {
-    let at = |z: Complex<f64>| {
-        let (p1, ph) = (phis_at(z), phis_at(0.5 * z));
-        terms.iter().fold(Complex::new(0.0, 0.0), |v, &(a, k, c)| v + if c == 1.0 { p1[k] } else { ph[k] } * a)
-    };
+impl Roots {
+    /// The roots of c Z.
+    fn scaled(self, c: f64) -> Roots {
+        match self {
+            Roots::Pair(mu, nu) => Roots::Pair(c * mu, c * nu),
+            Roots::Real(l1, l2) => Roots::Real(c * l1, c * l2),
+            Roots::Double(mu) => Roots::Double(c * mu),
+        }
+    }
+}
+
+/// (α, β) with φ_k(Z) = α I + β Z, k = 0..5, for Z of [`roots`]: from φ_k
+/// at the roots (β their divided difference: Im φ_k(λ)/ν for a pair), or
+/// φ_k and φ_k′ at a double root; α = φ_k(λ) − βλ.
+fn damped_phis(r: Roots) -> [[f64; 2]; 6] {
     match r {
-        Roots::Pair(mu, nu) => {
-            let v = at(Complex::new(mu, nu));
+        Roots::Pair(mu, nu) => phis_at(Complex::new(mu, nu)).map(|v| {
             let b = v.im / nu;
             [v.re - b * mu, b]
-        }
+        }),
         Roots::Real(l1, l2) => {
-            let (v1, v2) = (at(Complex::new(l1, 0.0)).re, at(Complex::new(l2, 0.0)).re);
-            let b = (v1 - v2) / (l1 - l2);
-            [v1 - b * l1, b]
+            let (p1, p2) = (phis_at(Complex::new(l1, 0.0)), phis_at(Complex::new(l2, 0.0)));
+            std::array::from_fn(|k| {
+                let b = (p1[k].re - p2[k].re) / (l1 - l2);
+                [p1[k].re - b * l1, b]
+            })
         }
         Roots::Double(mu) => {
-            let v = at(Complex::new(mu, 0.0)).re;
-            let (d1, dh) = (phi_slopes_at(mu), phi_slopes_at(0.5 * mu));
-            let b = terms.iter().map(|&(a, k, c)| a * c * if c == 1.0 { d1[k] } else { dh[k] }).sum::<f64>();
-            [v - b * mu, b]
+            let (p, d) = (phis_at(Complex::new(mu, 0.0)), phi_slopes_at(mu));
+            std::array::from_fn(|k| [p[k].re - d[k] * mu, d[k]])
         }
     }
 }
 
 /// (α, β) of every function in [`FUNCTIONS`] for one oscillator of θ = ωh
-/// and damping γ = ch (2ζω = c): f(Z) = α I + β Z; the undamped ones by
+/// and damping γ = ch (2ζω = c): f(Z) = α I + β Z, from [`damped_phis`] of
+/// Z and Z/2 (φ_k(cZ) = α′ I + β′ c Z); the undamped ones by
 /// [`coefficients`].
 fn damped_coefficients(theta: f64, gamma: f64, out: &mut [[f64; 2]; NF]) {
     if gamma == 0.0 {
         return coefficients(theta, out);
     }
     let r = roots(theta, gamma);
+    let (p1, ph) = (damped_phis(r), damped_phis(r.scaled(0.5)));
     for (f, o) in FUNCTIONS.iter().zip(out.iter_mut()) {
-        *o = damped_function(r, f);
+        *o = f.iter().fold([0.0, 0.0], |[a, b], &(w, k, c)| {
+            let [ak, bk] = if c == 1.0 { p1[k] } else { ph[k] };
+            [a + w * ak, b + w * c * bk]
+        });
     }
 }
 
@@ -641,8 +652,7 @@ impl ExpRk {
         self.h_cap = if w_res > 0.0 { quantized(THETA_RESOLVED / w_res) } else { f64::INFINITY };
         self.omega2 = modal.omega.iter().map(|w| w * w).collect();
         self.modal = modal;
-        self.rayleigh = (f64::NAN, f64::NAN);
-        self.sync_damping(sys);
+        self.set_damping(sys.second_order_damping());
         self.tmp = vec![0.0; 2 * len];
         self.loaded = true;
         self.coef.clear();
@@ -650,12 +660,17 @@ impl ExpRk {
     }
 
     /// Take the system's Rayleigh damping if it changed (a tunable
-    /// parameter): each mode's c = α + β ω², the coefficients dropped.
+    /// parameter).
     fn sync_damping(&mut self, sys: &dyn OdeSystem) {
         let r = sys.second_order_damping();
-        if r == self.rayleigh {
-            return;
+        if r != self.rayleigh {
+            self.set_damping(r);
         }
+    }
+
+    /// Rayleigh damping (α, β): each mode's c = α + β ω², the coefficients
+    /// dropped.
+    fn set_damping(&mut self, r: (f64, f64)) {
         self.rayleigh = r;
         for (c, w2) in self.damp.iter_mut().zip(&self.omega2) {
             *c = r.0 + r.1 * w2;
@@ -924,13 +939,15 @@ impl ExpRk {
         let tau = th * self.dense.h;
         for i in 0..self.n {
             let (w, cd) = (self.modal.omega[i], self.damp[i]);
-            let p = phis(w * tau);
-            let r = roots(w * tau, cd * tau);
-            // f(τL) = α + β τL for φ_k: undamped α = Re, β = Im/(ωτ)
+            // φ_k(τL) = α + β τL: undamped α = Re, β = Im/(ωτ)
+            let (p, pd) = if cd == 0.0 {
+                (phis(w * tau), None)
+            } else {
+                ([Complex::new(0.0, 0.0); 6], Some(damped_phis(roots(w * tau, cd * tau))))
+            };
             let ab = |k: usize| {
-                if cd != 0.0 {
-                    let [a, b] = damped_function(r, &[(1.0, k, 1.0)]);
-                    return (a, b);
+                if let Some(pd) = &pd {
+                    return (pd[k][0], pd[k][1]);
                 }
                 let v = p[k];
                 let b = if w * tau > 0.0 { v.im / (w * tau) } else { 1.0 / factorial(k + 1) };
