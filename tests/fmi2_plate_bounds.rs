@@ -235,3 +235,24 @@ fn the_default_atol_follows_the_packed_thickness_only() {
         assert_eq!(p.step(0.0, 1e-3), fmi2OK);
     }
 }
+
+/// A bad solver.atol through fmi2SetReal (zero, negative, NaN, inf), before
+/// or after initialisation, is an fmi2Error naming the parameter; after
+/// fmi2Reset the instance runs with the default of the thickness again.
+#[test]
+fn a_bad_atol_is_refused() {
+    let json = r#"{"plate":{"h":0.005},"modes":{"transverse":[1,1]}}"#;
+    for (bad, initialised) in [(0.0, false), (-1e-9, false), (f64::NAN, true), (f64::INFINITY, true)] {
+        let p = Plate::new(json, fmi2CoSimulation);
+        if initialised {
+            p.init();
+        }
+        assert_eq!(p.set(vr::SOLVER_ATOL, bad), fmi2Error, "{bad}");
+        let m = p.messages(fmi2Error).join("\n");
+        assert!(m.contains("solver.atol"), "{bad}: {m}");
+        assert_eq!(unsafe { api::reset::<PlateFmu>(p.c) }, fmi2OK);
+        p.init();
+        assert_eq!(p.get(vr::SOLVER_ATOL), (fmi2OK, 2.5e-13));
+        assert_eq!(p.step(0.0, 1e-3), fmi2OK);
+    }
+}
